@@ -1,0 +1,1 @@
+"""Starting the pgp-fetch node graph: process supervision and the ROS environment."""

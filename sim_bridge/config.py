@@ -1,0 +1,31 @@
+"""Settings of the robot stand-in, one field per ROS parameter of the sim_bridge node."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SimBridgeConfig:
+    """What sim_bridge simulates and how often it publishes (rates are in simulated time)."""
+
+    scenario: str = "known_classes"  # scene reset at start-up
+    seed: int = 0
+    image_width: int = 320  # camera resolution published on /camera/*
+    image_height: int = 240
+    camera_rate_hz: float = 10.0
+    joint_state_rate_hz: float = 50.0
+    ground_truth_rate_hz: float = 10.0
+    clock_rate_hz: float = 100.0  # also the pacing tick of the simulation loop
+    real_time_factor: float = 1.0  # simulated seconds per wall second
+    goal_tolerance: float = 0.01  # rad, largest joint error accepted at a trajectory's end
+    settle_timeout: float = 1.0  # s of simulated time allowed to reach the tolerance
+
+
+    def __post_init__(self) -> None:
+        for name in ("camera_rate_hz", "joint_state_rate_hz", "ground_truth_rate_hz",
+                     "clock_rate_hz", "real_time_factor", "goal_tolerance", "settle_timeout"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.image_width < 8 or self.image_height < 8:
+            raise ValueError("image_width and image_height must be >= 8")

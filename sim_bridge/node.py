@@ -1,0 +1,241 @@
+"""sim_bridge: the PyBullet robot stand-in served over ROS 2.
+
+Publishes /camera/color/image_raw (rgb8), /camera/depth/image_raw (32FC1, metres),
+/camera/camera_info, /joint_states and /clock; serves the FollowTrajectory action
+/arm_controller/follow_trajectory, the SetSuction service /suction/set and the ResetScene
+service /sim/reset. Ground truth goes only to /sim/ground_truth (evaluation only).
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import rclpy
+from pgp_interfaces.action import FollowTrajectory
+from pgp_interfaces.msg import GroundTruth
+from pgp_interfaces.srv import ResetScene, SetSuction
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from pgp_ros.images import camera_info, numpy_to_image
+from pgp_ros.params import declare_config
+from pgp_ros.time import to_duration, to_time
+from pgp_ros.validation import JointLimits, MessageRejected, trajectory_plan
+from pgp_ros.world_msgs import ground_truth_msg
+from pgp_world import SCENARIOS, SceneGenerationError, UnknownScenarioError
+from sim_bridge.config import SimBridgeConfig
+from sim_bridge.simulation import Simulation, TrajectoryStatus
+
+CAMERA_FRAME = "camera_color_optical_frame"
+_STATUS_CODES = {
+    TrajectoryStatus.SUCCEEDED: FollowTrajectory.Result.NONE,
+    TrajectoryStatus.TOLERANCE_VIOLATED: FollowTrajectory.Result.GOAL_TOLERANCE_VIOLATED,
+    TrajectoryStatus.CANCELED: FollowTrajectory.Result.CANCELED,
+    TrajectoryStatus.PREEMPTED: FollowTrajectory.Result.PREEMPTED,
+}
+
+
+class _Schedule:
+    """Fires once per period of simulated time; skips ahead instead of bursting when late."""
+
+    def __init__(self, rate_hz: float, start: float) -> None:
+        self.period = 1.0 / rate_hz
+        self.next = start
+
+    def due(self, now: float) -> bool:
+        if now + 1e-9 < self.next:
+            return False
+        self.next = max(self.next + self.period, now)
+        return True
+
+
+class SimBridgeNode(Node):
+    def __init__(self) -> None:
+        super().__init__("sim_bridge")
+        self.config = declare_config(self, SimBridgeConfig)
+        self.sim = Simulation(self.config)
+        self.limits = JointLimits(
+            self.sim.joint_names, self.sim.world.joint_lower, self.sim.world.joint_upper
+        )
+        intrinsics = self.sim.world.camera_intrinsics(self.sim.camera)
+        self._intrinsics = intrinsics
+        sensor_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.rgb_pub = self.create_publisher(Image, "/camera/color/image_raw", sensor_qos)
+        self.depth_pub = self.create_publisher(Image, "/camera/depth/image_raw", sensor_qos)
+        self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", sensor_qos)
+        self.joint_pub = self.create_publisher(JointState, "/joint_states", 10)
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.truth_pub = self.create_publisher(GroundTruth, "/sim/ground_truth", latched)
+
+        group = ReentrantCallbackGroup()
+        self._action = ActionServer(
+            self, FollowTrajectory, "/arm_controller/follow_trajectory",
+            execute_callback=self._execute_trajectory,
+            goal_callback=lambda _goal: GoalResponse.ACCEPT,
+            cancel_callback=lambda _goal: CancelResponse.ACCEPT,
+            callback_group=group,
+        )
+        self.create_service(SetSuction, "/suction/set", self._set_suction, callback_group=group)
+        self.create_service(ResetScene, "/sim/reset", self._reset_scene, callback_group=group)
+
+        self._running = True
+        self._pacer = threading.Thread(target=self._pace, name="sim_pacer", daemon=True)
+        self._pacer.start()
+        self.get_logger().info(
+            f"sim_bridge ready: scenario {self.config.scenario} seed {self.config.seed}, "
+            f"camera {self.config.image_width}x{self.config.image_height} at "
+            f"{self.config.camera_rate_hz} Hz, real-time factor {self.config.real_time_factor}"
+        )
+
+    # --- pacing: physics in scaled real time, publishing on simulated-time schedules ---
+    def _pace(self) -> None:
+        cfg = self.config
+        start = self.sim.sim_time
+        clock, camera = _Schedule(cfg.clock_rate_hz, start), _Schedule(cfg.camera_rate_hz, start)
+        joints = _Schedule(cfg.joint_state_rate_hz, start)
+        truth = _Schedule(cfg.ground_truth_rate_hz, start)
+        tick = 1.0 / cfg.clock_rate_hz / cfg.real_time_factor  # wall seconds per tick
+        wall0, sim0 = time.monotonic(), start
+        wake = wall0
+        while self._running and rclpy.ok():
+            target = sim0 + cfg.real_time_factor * (time.monotonic() - wall0)
+            self.sim.advance_to(target)
+            now = self.sim.sim_time
+            if target - now > 0.25:  # cannot keep up: run slower than asked instead of bursting
+                wall0, sim0 = time.monotonic(), now
+            stamp = to_time(now)
+            if clock.due(now):
+                self.clock_pub.publish(Clock(clock=stamp))
+            if joints.due(now):
+                self._publish_joints(stamp)
+            if camera.due(now):
+                self._publish_camera(stamp)
+            if truth.due(now):
+                self._publish_truth(stamp)
+            wake = max(wake + tick, time.monotonic())
+            time.sleep(max(0.0, wake - time.monotonic()))
+
+    def _publish_joints(self, stamp) -> None:
+        positions, velocities = self.sim.joint_state()
+        msg = JointState(name=list(self.sim.joint_names))
+        msg.header.stamp = stamp
+        msg.position, msg.velocity = positions.tolist(), velocities.tolist()
+        self.joint_pub.publish(msg)
+
+    def _publish_camera(self, stamp) -> None:
+        image = self.sim.capture()
+        k = self._intrinsics
+        self.rgb_pub.publish(numpy_to_image(image.rgb, "rgb8", stamp, CAMERA_FRAME))
+        self.depth_pub.publish(numpy_to_image(image.depth, "32FC1", stamp, CAMERA_FRAME))
+        self.info_pub.publish(
+            camera_info(k.width, k.height, k.fx, k.fy, k.cx, k.cy, stamp, CAMERA_FRAME)
+        )
+
+    def _publish_truth(self, stamp) -> None:
+        self.truth_pub.publish(ground_truth_msg(self.sim.ground_truth(), stamp))
+
+    # --- action and services ---
+    def _execute_trajectory(self, goal_handle) -> FollowTrajectory.Result:
+        result = FollowTrajectory.Result()
+        names = list(goal_handle.request.trajectory.joint_names)
+        try:
+            plan = trajectory_plan(goal_handle.request.trajectory, self.limits)
+        except MessageRejected as err:
+            self.get_logger().warning(f"trajectory rejected: {err.reason}")
+            result.error_code, result.error_msg = err.code, err.reason
+            goal_handle.abort()
+            return result
+        order = [list(self.sim.joint_names).index(n) for n in names]
+        execution = self.sim.start_trajectory(plan)
+        while not execution.done.wait(0.05):
+            if goal_handle.is_cancel_requested:
+                self.sim.cancel(execution)
+                break
+            if not goal_handle.is_active:
+                break
+            feedback = FollowTrajectory.Feedback(point_index=execution.point_index)
+            feedback.time_from_start = to_duration(max(execution.elapsed, 0.0))
+            if execution.positions is not None:
+                feedback.positions = execution.positions[order].tolist()
+            goal_handle.publish_feedback(feedback)
+        execution.done.wait(1.0)
+        result.success = execution.status is TrajectoryStatus.SUCCEEDED
+        result.error_code = _STATUS_CODES.get(execution.status, FollowTrajectory.Result.UNKNOWN)
+        result.error_msg = execution.message
+        if execution.final_positions is not None:
+            result.final_positions = execution.final_positions[order].tolist()
+        if execution.status is TrajectoryStatus.CANCELED:
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+    def _set_suction(self, request, response):
+        outcome = self.sim.set_suction(bool(request.enable))
+        response.success, response.grasp_contact = outcome.success, outcome.grasp_contact
+        response.holding = outcome.holding
+        if outcome.success:
+            response.error_code = SetSuction.Response.NONE
+        elif outcome.reason.startswith("no contact"):
+            response.error_code = SetSuction.Response.NO_CONTACT
+        else:
+            response.error_code = SetSuction.Response.AMBIGUOUS_CONTACT
+        response.error_msg = outcome.reason
+        return response
+
+    def _reset_scene(self, request, response):
+        try:
+            state = self.sim.reset(request.scenario, int(request.seed))
+        except UnknownScenarioError:
+            response.error_code = ResetScene.Response.UNKNOWN_SCENARIO
+            response.error_msg = f"unknown scenario {request.scenario!r}; known: {list(SCENARIOS)}"
+        except SceneGenerationError as err:
+            response.error_code = ResetScene.Response.SCENE_GENERATION_FAILED
+            response.error_msg = str(err)
+        else:
+            response.success, response.num_objects = True, len(state.objects)
+            self._publish_truth(to_time(self.sim.sim_time))
+            self.get_logger().info(f"scene reset: {request.scenario} seed {request.seed}")
+            return response
+        self.get_logger().warning(f"reset rejected: {response.error_msg}")
+        return response
+
+    def destroy_node(self) -> None:
+        self._running = False
+        self._pacer.join(timeout=2.0)
+        self.sim.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = SimBridgeNode()
+    except ValueError as err:
+        print(f"sim_bridge: bad parameters: {err}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
