@@ -1,0 +1,1 @@
+"""POMDP domains the search plans in."""

@@ -1,0 +1,124 @@
+"""Where guidance enters the search: the action proposal and the (batched) leaf evaluator.
+
+The search never knows whether a random sampler, a rollout or a network answers; the
+next step of the project plugs a policy network into ActionProposal and value / Q
+networks into LeafEvaluator without touching the search.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from pgp_planner.pomcpow.domain import Action, Domain, Observation, State
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_planner.pomcpow.tree import SearchTree
+
+
+@dataclass(frozen=True)
+class Leaf:
+    """A newly created observation node hao waiting for its value estimate."""
+
+    belief_node: int
+    """The new node hao; tree.history(belief_node) is the history a V~ network reads."""
+    action_node: int
+    """Its parent ha; tree.action_history(action_node) is what a Q~ network reads."""
+    state: State
+    """The s' generated with the new observation (a rollout starts here)."""
+    remaining: int
+    """Actions left before the depth limit after reaching this node."""
+    record: bool
+    """Whether the search wants the rollout's steps (tree-data collection)."""
+
+
+@dataclass
+class Rollout:
+    """The steps a rollout took from a leaf, for tree data."""
+
+    actions: list[Action] = field(default_factory=list)
+    observations: list[Observation] = field(default_factory=list)
+    success: bool = False
+
+
+@dataclass
+class LeafEvaluation:
+    """Values for a batch of leaves, in order; rollouts only from rollout evaluators."""
+
+    values: np.ndarray
+    rollouts: list[Rollout] | None = None
+
+
+class ActionProposal(Protocol):
+    """Draws the new action when a belief node widens (pi_theta(h) or a random sampler)."""
+
+    def propose(self, tree: SearchTree, belief_node: int, state: State,
+                rng: FastRng) -> Action | None:
+        """A new action for belief_node; state is this simulation's particle there."""
+        ...
+
+
+class LeafEvaluator(Protocol):
+    """Scores a batch of new leaves in one call."""
+
+    returns_q: bool
+    """False: values are V~(hao) and the search backs up r + gamma * V. True: values are
+    Q~(h, a) and replace r + gamma * V for the leaf's edge."""
+
+    def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
+                 rng: FastRng) -> LeafEvaluation:
+        """One value per leaf."""
+        ...
+
+
+class RandomProposal:
+    """The unguided proposal: the domain's random action sampler."""
+
+    def __init__(self, domain: Domain) -> None:
+        self.domain = domain
+
+    def propose(self, tree: SearchTree, belief_node: int, state: State,
+                rng: FastRng) -> Action | None:
+        """A random action, ignoring the history."""
+        return self.domain.sample_action(state, rng)
+
+
+class RolloutEvaluator:
+    """The unguided leaf value: a rollout of the domain's rollout policy to the depth limit."""
+
+    returns_q = False
+
+    def __init__(self, domain: Domain, discount: float) -> None:
+        self.domain = domain
+        self.discount = discount
+
+    def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
+                 rng: FastRng) -> LeafEvaluation:
+        """Discounted rollout returns, leaf by leaf."""
+        values = np.empty(len(leaves))
+        rollouts: list[Rollout] = []
+        for i, leaf in enumerate(leaves):
+            values[i], rollout = self.rollout(leaf.state, leaf.remaining, rng, leaf.record)
+            rollouts.append(rollout)
+        return LeafEvaluation(values, rollouts)
+
+    def rollout(self, state: State, steps: int, rng: FastRng,
+                record: bool) -> tuple[float, Rollout]:
+        """Run the rollout policy from state for at most steps actions."""
+        domain, gamma = self.domain, self.discount
+        total, scale = 0.0, 1.0
+        trace = Rollout()
+        for _ in range(steps):
+            action = domain.rollout_action(state, rng)
+            state, observation, reward, terminal = domain.step(state, action, rng)
+            total += scale * reward
+            scale *= gamma
+            if record:
+                trace.actions.append(action)
+                trace.observations.append(observation)
+            if terminal:
+                trace.success = domain.is_success(state)
+                break
+        return total, trace

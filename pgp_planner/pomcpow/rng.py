@@ -1,0 +1,59 @@
+"""A seeded random source tuned for the scalar draws of a tree search.
+
+numpy's Generator costs about 0.3 us per scalar draw and returns numpy scalars, which make
+the following float maths slower; drawing in blocks and serving Python floats from a list
+is ten times cheaper. Everything is derived from one numpy Generator, so a seed fixes it.
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
+
+_BLOCK = 4096
+
+
+class FastRng:
+    """Buffered uniform and standard-normal draws as Python floats."""
+
+    def __init__(self, seed: int | np.random.SeedSequence | None = None) -> None:
+        self.generator = np.random.default_rng(seed)
+        self._uniform: list[float] = []
+        self._normal: list[float] = []
+
+    def random(self) -> float:
+        """A uniform draw in [0, 1)."""
+        if not self._uniform:
+            self._uniform = self.generator.random(_BLOCK).tolist()
+        return self._uniform.pop()
+
+    def normal(self) -> float:
+        """A standard normal draw."""
+        if not self._normal:
+            self._normal = self.generator.standard_normal(_BLOCK).tolist()
+        return self._normal.pop()
+
+    def uniform(self, low: float, high: float) -> float:
+        """A uniform draw in [low, high)."""
+        return low + (high - low) * self.random()
+
+    def index(self, n: int) -> int:
+        """A uniform index in range(n)."""
+        return min(int(self.random() * n), n - 1)
+
+    def weighted_index(self, weights: Sequence[float], total: float | None = None) -> int:
+        """An index drawn with probability weights[i] / sum(weights); uniform if all are 0."""
+        if total is None:
+            total = float(sum(weights))
+        if total <= 0.0:
+            return self.index(len(weights))
+        cumulative = list(itertools.accumulate(weights))
+        i = bisect.bisect_right(cumulative, self.random() * cumulative[-1])
+        return min(i, len(weights) - 1)
+
+    def spawn(self) -> FastRng:
+        """An independent child stream (for a sub-task that must not shift this stream)."""
+        return FastRng(self.generator.bit_generator.seed_seq.spawn(1)[0])

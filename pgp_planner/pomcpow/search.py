@@ -1,0 +1,267 @@
+"""POMCPOW (Sunberg & Kochenderfer 2018) as in Algorithm 1 of the PGP appendix.
+
+Each simulation descends iteratively, recording its path, then backs up. Visits are
+counted on the way down with a provisional ("virtual") return, so wave_size simulations
+can descend before their new leaves are scored in one LeafEvaluator call; with
+wave_size = 1 this is exactly sequential POMCPOW.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pgp_planner.pomcpow.domain import Action, Domain, History, ParticleBelief, State
+from pgp_planner.pomcpow.errors import (
+    InvalidBudgetError,
+    NoFeasibleActionError,
+    NonFiniteValueError,
+    ParticleDeprivationError,
+    SearchStoppedError,
+)
+from pgp_planner.pomcpow.hooks import (
+    ActionProposal,
+    Leaf,
+    LeafEvaluator,
+    RandomProposal,
+    Rollout,
+    RolloutEvaluator,
+)
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_planner.pomcpow.tree import ROOT, SearchTree
+
+
+@dataclass(frozen=True)
+class RootChild:
+    """One action at the root with its value estimate and visit count."""
+
+    action: Action
+    q: float
+    visits: int
+
+
+@dataclass(frozen=True)
+class SimulationRecord:
+    """One simulation as a trajectory below the root, for search-tree data."""
+
+    nodes: tuple[int, ...]
+    """Belief nodes it passed below the root, in order (each gives one (a, o) step)."""
+    rollout: Rollout | None
+    """The rollout after the last node, if a rollout evaluator scored it."""
+    success: bool
+    """Whether it ended in a success terminal state (in the tree or in the rollout)."""
+
+
+@dataclass
+class SearchResult:
+    """What one planning call returns."""
+
+    action: Action
+    """argmax_a Q(b, a) over the visited root children."""
+    value: float
+    root_children: list[RootChild]
+    simulations: int
+    elapsed_s: float
+    max_depth: int
+    """Deepest belief node (root = 0)."""
+    belief_nodes: int
+    action_nodes: int
+    stop_reason: str
+    """"budget", "deadline" or "canceled"."""
+    tree: SearchTree
+    records: list[SimulationRecord] | None = None
+
+
+@dataclass
+class _Pending:
+    """A descended simulation whose return is not yet known."""
+
+    path: list[tuple[int, int, int, float]]  # (h, ha, hao, r) per edge
+    leaf: Leaf | None
+    success: bool = False
+    value: float = 0.0
+    rollout: Rollout | None = None
+
+
+class POMCPOW:
+    """The search, domain-agnostic; guidance comes in through the two hooks."""
+
+    def __init__(self, domain: Domain, options: POMCPOWOptions | None = None,
+                 proposal: ActionProposal | None = None,
+                 evaluator: LeafEvaluator | None = None) -> None:
+        self.domain = domain
+        self.options = options or POMCPOWOptions()
+        self.proposal = proposal or RandomProposal(domain)
+        self.evaluator = evaluator or RolloutEvaluator(domain, self.options.discount)
+
+    def search(self, belief: ParticleBelief, history: History | None = None, *,
+               seed: int | None = None, max_depth: int | None = None,
+               num_simulations: int | None = None,
+               should_stop: Callable[[], bool] | None = None,
+               deadline: float | None = None, record: bool = False) -> SearchResult:
+        """Plan one action from belief.
+
+        deadline is an absolute time.monotonic() value (default: options.deadline_s from
+        now); should_stop and the deadline are checked every options.check_every
+        simulations. record keeps every simulation as a SimulationRecord.
+        """
+        opts = self.options
+        budget = opts.num_simulations if num_simulations is None else num_simulations
+        depth_limit = opts.max_depth if max_depth is None else max_depth
+        if budget <= 0 or depth_limit <= 0:
+            raise InvalidBudgetError(f"need simulations > 0 and depth > 0, got {budget}, "
+                                f"{depth_limit}")
+        start = time.monotonic()
+        if deadline is None and opts.deadline_s is not None:
+            deadline = start + opts.deadline_s
+        rng = FastRng(opts.seed if seed is None else seed)
+        roots, weights = self._live_particles(belief)
+        total_weight = float(sum(weights))
+        tree = SearchTree(history)
+        records: list[SimulationRecord] | None = [] if record else None
+        done, next_check, stop_reason = 0, 0, "budget"
+        while done < budget:
+            if done >= next_check:
+                next_check = done + opts.check_every
+                if should_stop is not None and should_stop():
+                    stop_reason = "canceled"
+                elif deadline is not None and time.monotonic() >= deadline:
+                    stop_reason = "deadline"
+                if stop_reason != "budget":
+                    break
+            wave = [
+                self._descend(tree, roots[rng.weighted_index(weights, total_weight)],
+                              depth_limit, rng, record)
+                for _ in range(min(opts.wave_size, budget - done))
+            ]
+            self._evaluate(tree, wave, rng)
+            for pending in wave:
+                self._backup(tree, pending)
+                if records is not None:
+                    records.append(_record(pending))
+            done += len(wave)
+        if done == 0:
+            raise SearchStoppedError(stop_reason)
+        return self._result(tree, done, time.monotonic() - start, stop_reason, records)
+
+    # ----- the simulation -----
+    def _live_particles(self, belief: ParticleBelief) -> tuple[list[State], list[float]]:
+        """Root particles with positive weight that are not terminal."""
+        states = self.domain.belief_states(belief)
+        live = [(s, float(w)) for s, w in zip(states, belief.weights, strict=True)
+                if w > 0.0 and not self.domain.is_terminal(s)]
+        if not live:
+            raise ParticleDeprivationError(
+                f"no non-terminal particle with positive weight among {len(states)}")
+        return [s for s, _ in live], [w for _, w in live]
+
+    def _descend(self, tree: SearchTree, state: State, depth_limit: int, rng: FastRng,
+                 record: bool) -> _Pending:
+        """Walk down from the root until a new observation node, a terminal state, the
+        depth limit or a node with no feasible action."""
+        domain, opts = self.domain, self.options
+        k_o, alpha_o, loss = opts.k_observation, opts.alpha_observation, opts.virtual_loss
+        path: list[tuple[int, int, int, float]] = []
+        h, depth = ROOT, 0
+        while depth < depth_limit:
+            ha = self._select_action(tree, h, state, rng)
+            if ha < 0:
+                break
+            action = tree.a_action[ha]
+            next_state, observation, reward, terminal = domain.step(state, action, rng)
+            children = tree.a_children[ha]
+            new = False
+            if len(children) <= k_o * int(tree.a_visits[ha]) ** alpha_o:
+                key = domain.observation_key(observation)
+                hao = -1 if key is None else tree.a_keys[ha].get(key, -1)
+                if hao < 0:
+                    hao, new = tree.add_belief(ha, observation), True
+                    if key is not None:
+                        tree.a_keys[ha][key] = hao
+                tree.b_generated[hao] += 1
+            else:
+                hao = children[rng.weighted_index(tree.b_generated[children].tolist())]
+                observation = tree.b_observation[hao]
+            tree.add_particle(hao, next_state, domain.observation_likelihood(
+                observation, state, action, next_state))
+            tree.b_visits[h] += 1
+            tree.a_visits[ha] += 1
+            tree.a_value_sum[ha] -= loss
+            if not new:
+                i = rng.weighted_index(tree.b_weights[hao], tree.b_weight_sum[hao])
+                next_state = tree.b_particles[hao][i]
+                reward = domain.reward(state, action, next_state)
+                terminal = domain.is_terminal(next_state)
+            path.append((h, ha, hao, reward))
+            if terminal:
+                return _Pending(path, None, success=domain.is_success(next_state))
+            if new:
+                return _Pending(path, Leaf(hao, ha, next_state, depth_limit - depth - 1,
+                                           record))
+            state, h, depth = next_state, hao, depth + 1
+        return _Pending(path, None)
+
+    def _select_action(self, tree: SearchTree, h: int, state: State, rng: FastRng) -> int:
+        """ACTIONPROGWIDEN then UCB1; -1 when h has no action and none can be proposed."""
+        opts = self.options
+        visits = int(tree.b_visits[h])
+        children = tree.b_children[h]
+        if len(children) <= opts.k_action * visits ** opts.alpha_action:
+            action = self.proposal.propose(tree, h, state, rng)
+            if action is not None:
+                tree.add_action(h, action)
+            elif not children:
+                if h == ROOT:
+                    raise NoFeasibleActionError("the proposal gave no action at the root")
+                return -1
+        child_visits = tree.a_visits[children]
+        unvisited = np.flatnonzero(child_visits == 0)
+        if len(unvisited):
+            return children[unvisited[0]]
+        scores = tree.a_value_sum[children] / child_visits + opts.exploration * np.sqrt(
+            math.log(visits) / child_visits)
+        return children[int(np.argmax(scores))]
+
+    def _evaluate(self, tree: SearchTree, wave: list[_Pending], rng: FastRng) -> None:
+        """Score every pending leaf of a wave in one evaluator call."""
+        pending = [p for p in wave if p.leaf is not None]
+        if not pending:
+            return
+        result = self.evaluator.evaluate(tree, [p.leaf for p in pending], rng)
+        values = np.asarray(result.values, dtype=float)
+        if values.shape != (len(pending),) or not np.all(np.isfinite(values)):
+            raise NonFiniteValueError(f"leaf values must be {len(pending)} finite numbers, got "
+                                 f"{values!r}")
+        for i, p in enumerate(pending):
+            p.value = float(values[i])
+            if result.rollouts is not None:
+                p.rollout = result.rollouts[i]
+
+    def _backup(self, tree: SearchTree, pending: _Pending) -> None:
+        """Replace the provisional returns on the path by the real discounted return."""
+        gamma, loss = self.options.discount, self.options.virtual_loss
+        value = pending.value
+        direct_q = pending.leaf is not None and self.evaluator.returns_q
+        for i, (_, ha, _, reward) in enumerate(reversed(pending.path)):
+            value = value if (i == 0 and direct_q) else reward + gamma * value
+            tree.a_value_sum[ha] += value + loss
+
+    def _result(self, tree: SearchTree, done: int, elapsed: float, stop_reason: str,
+                records: list[SimulationRecord] | None) -> SearchResult:
+        children = [RootChild(tree.a_action[c], tree.q(c), int(tree.a_visits[c]))
+                    for c in tree.b_children[ROOT]]
+        visited = [c for c in children if c.visits > 0]
+        best = max(visited, key=lambda c: c.q)
+        return SearchResult(best.action, best.q, children, done, elapsed, tree.max_depth,
+                            tree.num_belief, tree.num_action, stop_reason, tree, records)
+
+
+def _record(pending: _Pending) -> SimulationRecord:
+    success = pending.success or (pending.rollout is not None and pending.rollout.success)
+    return SimulationRecord(tuple(hao for _, _, hao, _ in pending.path), pending.rollout,
+                            success)
