@@ -1,0 +1,78 @@
+"""Collect N light-dark search trees with unguided POMCPOW over a worker pool.
+
+Definition: N trees are the first N planning calls, in (episode seed, step) order, of
+unguided episodes with seeds seed, seed + 1, ...; each episode runs to completion
+(success or horizon) and every one of its planning calls is one tree; trees beyond N of
+the last episode are dropped. Each episode depends only on its seed, so the data do not
+depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from dataclasses import asdict
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from pgp_planner.domains.light_dark import LightDarkConfig
+from pgp_planner.domains.light_dark_problem import run_light_dark_episode
+from pgp_planner.pomcpow.domain import History
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.pomcpow.search import SearchResult
+from pgp_planner.tree_data.export import tree_arrays, write_tree
+from pgp_planner.tree_data.manifest import Manifest, TreeFile, code_version
+
+DEFINITION = __doc__.split("Definition: ")[1].split("\n\n")[0].replace("\n", " ").strip()
+
+TreeArrays = dict[str, np.ndarray]
+
+
+def episode_trees(seed: int, options: POMCPOWOptions) -> list[TreeArrays]:
+    """Every tree of one episode, as export arrays, in step order."""
+    trees: list[TreeArrays] = []
+
+    def keep(step: int, history: History, result: SearchResult) -> None:
+        trees.append(tree_arrays(history, result, seed))
+
+    run_light_dark_episode(seed, options, record=True, on_search=keep)
+    return trees
+
+
+def collect_trees(out_dir: Path, num_trees: int, options: POMCPOWOptions, seed: int = 0,
+                  workers: int = 1, progress: bool = True) -> Manifest:
+    """Write num_trees tree files and manifest.json into out_dir; return the manifest."""
+    if num_trees <= 0:
+        raise ValueError("num_trees must be positive")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    manifest = Manifest(domain={"name": "light_dark", "config": asdict(LightDarkConfig())},
+                        options=asdict(options), seed=seed, definition=DEFINITION,
+                        code_version=code_version())
+    seeds = range(seed, seed + num_trees)  # every episode gives at least one tree
+    run = partial(episode_trees, options=options)
+    with tqdm(total=num_trees, unit="tree", disable=not progress) as bar:
+        if workers <= 1:
+            _take(map(run, seeds), out_dir, manifest, num_trees, bar)
+        else:
+            with multiprocessing.get_context("spawn").Pool(workers) as pool:
+                _take(pool.imap(run, seeds), out_dir, manifest, num_trees, bar)
+    manifest.write(out_dir)
+    return manifest
+
+
+def _take(episodes, out_dir: Path, manifest: Manifest, num_trees: int, bar: tqdm) -> None:
+    """Write trees from episodes in order until num_trees are written."""
+    for trees in episodes:
+        for arrays in trees[:num_trees - len(manifest.files)]:
+            name = f"tree_{len(manifest.files):06d}.npz"
+            write_tree(out_dir / name, arrays)
+            manifest.files.append(TreeFile(
+                name, int(arrays["episode_seed"]), int(arrays["step"]),
+                len(arrays["success"]), int(arrays["success"].sum()),
+                len(arrays["actions"])))
+            bar.update(1)
+        if len(manifest.files) >= num_trees:
+            return
