@@ -1,0 +1,79 @@
+"""Rendering with PyBullet's TinyRenderer, and the pinhole model that matches it exactly.
+
+PyBullet's OpenGL-style projection with a vertical field of view and aspect W/H has square
+pixels, so fx = fy = (H/2) / tan(fov/2). TinyRenderer samples pixel index u at normalised
+device x = 2u/W - 1, so the principal point is (W/2, H/2) in pixel-index coordinates
+(measured: back-projected depth meets ray casts to within 1e-6 m). Depth buffer values are
+turned into z-depth in metres with the near/far planes of the same projection.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pybullet as p
+from scipy.spatial.transform import Rotation
+
+from pgp_world.config import CameraConfig
+from pgp_world.records import CameraImage, CameraIntrinsics
+
+
+@cache
+def _matrices(camera: CameraConfig) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    view = p.computeViewMatrix(camera.eye, camera.target, camera.up)
+    projection = p.computeProjectionMatrixFOV(
+        camera.fov_deg, camera.width / camera.height, camera.near, camera.far
+    )
+    return tuple(view), tuple(projection)
+
+
+def intrinsics(camera: CameraConfig) -> CameraIntrinsics:
+    """Pinhole intrinsics of the camera's projection."""
+    focal = (camera.height / 2.0) / np.tan(np.radians(camera.fov_deg) / 2.0)
+    return CameraIntrinsics(
+        width=camera.width, height=camera.height, fx=float(focal), fy=float(focal),
+        cx=camera.width / 2.0, cy=camera.height / 2.0,
+    )
+
+
+def optical_rotation(camera: CameraConfig) -> np.ndarray:
+    """3x3 rotation of the optical frame (x right, y down, z forward) in the world."""
+    forward = np.subtract(camera.target, camera.eye).astype(float)
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, camera.up)
+    right /= np.linalg.norm(right)
+    down = np.cross(forward, right)
+    return np.column_stack([right, down, forward])
+
+
+def optical_pose(camera: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Position and xyzw quaternion of the optical frame in the world."""
+    rotation = Rotation.from_matrix(optical_rotation(camera))
+    return np.array(camera.eye, dtype=float), rotation.as_quat()
+
+
+def linear_depth(buffer: np.ndarray, near: float, far: float) -> np.ndarray:
+    """Metric z-depth from OpenGL depth-buffer values; NaN where the far plane was reached."""
+    buffer = np.asarray(buffer, dtype=np.float64)
+    depth = far * near / (far - (far - near) * buffer)
+    depth[buffer >= 1.0] = np.nan
+    return depth.astype(np.float32)
+
+
+def render(client: int, camera: CameraConfig, body_to_index: np.ndarray) -> CameraImage:
+    """Render RGB, depth and segmentation.
+
+    body_to_index[uid + 1] is the object index of body uid (or -1); it must cover every body.
+    """
+    view, projection = _matrices(camera)
+    _, _, rgba, buffer, segment = p.getCameraImage(
+        camera.width, camera.height, viewMatrix=view, projectionMatrix=projection,
+        renderer=p.ER_TINY_RENDERER, physicsClientId=client,
+    )
+    shape = (camera.height, camera.width)
+    rgb = np.asarray(rgba, dtype=np.uint8).reshape(*shape, 4)[..., :3].copy()
+    depth = linear_depth(np.reshape(buffer, shape), camera.near, camera.far)
+    raw = np.asarray(segment, dtype=np.int64).reshape(shape)
+    segmentation = body_to_index[raw + 1].astype(np.int32)
+    return CameraImage(rgb=rgb, depth=depth, segmentation=segmentation)
