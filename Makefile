@@ -27,7 +27,7 @@ $(STAMPS)/apt:
 	fi
 	@touch $@
 
-$(STAMPS)/venv: requirements.txt $(STAMPS)/apt
+$(STAMPS)/venv: requirements.txt requirements-ros.txt requirements-python.txt $(STAMPS)/apt
 	@echo "[setup] virtual environment $(VENV) from requirements.txt"
 	@[ -x $(VPY) ] || $(PYTHON) -m venv $(VENV)
 	@$(VPY) -m pip install -q --disable-pip-version-check -r requirements.txt
@@ -60,7 +60,7 @@ test: setup
 
 lint: setup
 	$(VPY) -m ruff check .
-	$(VPY) -m hadolint Dockerfile
+	$(VENV)/bin/hadolint Dockerfile
 
 bench: setup
 	$(VPY) scripts/benchmark_sim_bridge.py

@@ -1,0 +1,279 @@
+"""sim_bridge as a real node in its own process, driven from the test process."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet
+import pytest
+from pgp_interfaces.action import FollowTrajectory
+from pgp_interfaces.msg import GroundTruth
+from pgp_interfaces.srv import ResetScene, SetSuction
+from rclpy.action import ActionClient
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from pgp_ros.images import image_to_numpy
+from pgp_ros.time import to_duration, to_seconds
+from pgp_world import CameraConfig, World, WorldConfig
+from tests.ros_harness import NodeProcess, RosClient, wait_for, wait_future
+
+pytestmark = pytest.mark.ros
+
+WIDTH, HEIGHT, RATE = 160, 120, 10.0
+SCENARIO, SEED = "known_classes", 3
+
+
+@pytest.fixture(scope="module")
+def sim_bridge(domain, tmp_path_factory) -> Iterator[NodeProcess]:
+    params = {"scenario": SCENARIO, "seed": SEED, "image_width": WIDTH, "image_height": HEIGHT,
+              "camera_rate_hz": RATE}
+    node = NodeProcess("sim_bridge.node", "sim_bridge", params, domain.domain_id,
+                       tmp_path_factory.mktemp("sim_bridge"))
+    yield node
+    code = node.stop()
+    assert code == 0, node.log()
+
+
+class Recorder:
+    """Keeps every message of one topic with its arrival time."""
+
+    def __init__(self, client: RosClient, msg_type, topic: str, qos=10) -> None:
+        self.messages: list = []
+        self.arrivals: list[float] = []
+        self.sub = client.node.create_subscription(msg_type, topic, self._keep, qos)
+
+    def _keep(self, msg) -> None:
+        self.messages.append(msg)
+        self.arrivals.append(time.monotonic())
+
+
+@pytest.fixture(scope="module")
+def streams(sim_bridge, ros_client) -> dict[str, Recorder]:
+    streams = {
+        "rgb": Recorder(ros_client, Image, "/camera/color/image_raw"),
+        "depth": Recorder(ros_client, Image, "/camera/depth/image_raw"),
+        "info": Recorder(ros_client, CameraInfo, "/camera/camera_info"),
+        "joints": Recorder(ros_client, JointState, "/joint_states"),
+        "truth": Recorder(ros_client, GroundTruth, "/sim/ground_truth",
+                          QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)),
+    }
+    wait_for(lambda: all(s.messages for s in streams.values()), 30.0,
+             "sim_bridge to publish every stream")
+    return streams
+
+
+@pytest.fixture(scope="module")
+def trajectory_client(ros_client, sim_bridge) -> ActionClient:
+    client = ActionClient(ros_client.node, FollowTrajectory, "/arm_controller/follow_trajectory")
+    assert client.wait_for_server(timeout_sec=30.0), sim_bridge.log()
+    return client
+
+
+def call(ros_client: RosClient, srv_type, name: str, request, timeout: float = 20.0):
+    client = ros_client.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=20.0), f"{name} never appeared"
+    return wait_future(client.call_async(request), timeout, f"{name} response")
+
+
+def reset(ros_client: RosClient, scenario: str = SCENARIO, seed: int = SEED):
+    request = ResetScene.Request(scenario=scenario, seed=seed)
+    return call(ros_client, ResetScene, "/sim/reset", request)
+
+
+def latest_truth(streams, after: float) -> GroundTruth:
+    wait_for(lambda: streams["truth"].arrivals and streams["truth"].arrivals[-1] > after, 10.0,
+             "a ground-truth message")
+    return streams["truth"].messages[-1]
+
+
+def run_trajectory(client: ActionClient, names, points, timeout: float = 30.0):
+    goal = FollowTrajectory.Goal(trajectory=JointTrajectory(joint_names=list(names)))
+    for t, q in points:
+        goal.trajectory.points.append(
+            JointTrajectoryPoint(positions=[float(v) for v in q], time_from_start=to_duration(t)))
+    handle = wait_future(client.send_goal_async(goal), 10.0, "goal acceptance")
+    assert handle.accepted
+    return handle, wait_future(handle.get_result_async(), timeout, "trajectory result").result
+
+
+@pytest.fixture(scope="module")
+def local_world() -> Iterator[World]:
+    """The same world model in the test process, for expected values."""
+    world = World(WorldConfig(camera=CameraConfig(width=WIDTH, height=HEIGHT)))
+    world.reset(SCENARIO, SEED)
+    yield world
+    world.close()
+
+
+def test_images_have_encoding_size_and_rate(streams):
+    rgb, depth, info = (streams[k] for k in ("rgb", "depth", "info"))
+    start = len(rgb.messages)
+    time.sleep(3.0)  # measure the rate over a window of real streaming
+    window = rgb.arrivals[start:]
+    rate = (len(window) - 1) / (window[-1] - window[0])
+    assert rate == pytest.approx(RATE, rel=0.25)
+    image, depth_image = rgb.messages[-1], depth.messages[-1]
+    assert (image.encoding, image.width, image.height) == ("rgb8", WIDTH, HEIGHT)
+    assert (depth_image.encoding, depth_image.width, depth_image.height) == ("32FC1", WIDTH, HEIGHT)
+    assert image_to_numpy(image).shape == (HEIGHT, WIDTH, 3)
+    stamps = [to_seconds(m.header.stamp) for m in rgb.messages[start:]]
+    assert np.all(np.diff(stamps) > 0), "image stamps (simulated time) must increase"
+    assert np.mean(np.diff(stamps)) == pytest.approx(1.0 / RATE, rel=0.1)
+    k = info.messages[-1]
+    assert (k.width, k.height) == (WIDTH, HEIGHT)
+    assert k.k[2] == pytest.approx(WIDTH / 2) and k.k[5] == pytest.approx(HEIGHT / 2)
+
+
+def test_depth_matches_ground_truth_at_known_pixels(streams, local_world):
+    depth = image_to_numpy(streams["depth"].messages[-1])
+    k = local_world.camera_intrinsics()
+    eye, quat = local_world.camera_pose()
+    rotation = np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
+    checked = 0
+    for v in range(5, HEIGHT, 23):
+        for u in range(5, WIDTH, 29):
+            ray = rotation @ np.array([(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0])
+            end = eye + ray * local_world.config.camera.far
+            client = local_world.client
+            hit = pybullet.rayTest(eye.tolist(), end.tolist(), physicsClientId=client)[0]
+            if hit[0] < 0:
+                assert math.isnan(depth[v, u])
+                continue
+            direction = ray / np.linalg.norm(ray)
+            if abs(np.dot(direction, hit[4])) < 0.5:
+                continue  # grazing surfaces (the shelf top) are ill-conditioned in depth
+            expected = float(np.dot(np.asarray(hit[3]) - eye, rotation[:, 2]))
+            assert depth[v, u] == pytest.approx(expected, abs=0.005), (u, v)
+            checked += 1
+    assert checked >= 10
+
+
+def test_trajectory_moves_the_arm(streams, trajectory_client, ros_client):
+    reset(ros_client)
+    start = np.array(streams["joints"].messages[-1].position)
+    names = list(streams["joints"].messages[-1].name)
+    goal = start + np.array([0.3, -0.1, 0.1, 0.0, 0.2, 0.4])
+    feedback = []
+    goal_msg = FollowTrajectory.Goal(trajectory=JointTrajectory(joint_names=names[::-1]))
+    goal_msg.trajectory.points = [JointTrajectoryPoint(
+        positions=goal[::-1].tolist(), time_from_start=to_duration(1.0))]
+    sent = trajectory_client.send_goal_async(goal_msg, feedback_callback=feedback.append)
+    handle = wait_future(sent, 10.0, "acceptance")
+    result = wait_future(handle.get_result_async(), 20.0, "result").result
+    assert result.success, result.error_msg
+    assert result.error_code == FollowTrajectory.Result.NONE
+    np.testing.assert_allclose(result.final_positions, goal[::-1], atol=0.011)
+    assert feedback, "feedback while moving"
+    t0 = time.monotonic()
+    wait_for(lambda: streams["joints"].arrivals[-1] > t0, 5.0, "a fresh joint state")
+    np.testing.assert_allclose(streams["joints"].messages[-1].position, goal, atol=0.011)
+
+
+@pytest.mark.parametrize(
+    ("mutate", "code"),
+    [
+        (lambda names, q: ([*names[:-1], "gripper"], q), FollowTrajectory.Result.INVALID_JOINTS),
+        (lambda names, q: (names[:-1] + names[:1], q), FollowTrajectory.Result.INVALID_JOINTS),
+        (lambda names, q: (names, [math.nan, *q[1:]]), FollowTrajectory.Result.INVALID_POSITIONS),
+        (lambda names, q: (names, [20.0, *q[1:]]), FollowTrajectory.Result.INVALID_POSITIONS),
+        (lambda names, q: (names, q[:-1]), FollowTrajectory.Result.INVALID_POSITIONS),
+    ],
+    ids=["unknown-joint", "duplicate-joint", "nan", "out-of-limit", "short-point"],
+)
+def test_bad_trajectories_are_rejected_and_the_node_keeps_serving(
+    streams, trajectory_client, mutate, code
+):
+    names = list(streams["joints"].messages[-1].name)
+    q = list(streams["joints"].messages[-1].position)
+    bad_names, bad_q = mutate(names, q)
+    _, result = run_trajectory(trajectory_client, bad_names, [(0.5, bad_q)])
+    assert not result.success
+    assert result.error_code == code
+    assert result.error_msg
+    _, result = run_trajectory(trajectory_client, names, [(0.2, q)])
+    assert result.success, result.error_msg
+
+
+def test_bad_timing_and_empty_trajectories_are_rejected(streams, trajectory_client):
+    names = list(streams["joints"].messages[-1].name)
+    q = list(streams["joints"].messages[-1].position)
+    _, result = run_trajectory(trajectory_client, names, [(0.5, q), (0.5, q)])
+    assert result.error_code == FollowTrajectory.Result.INVALID_TIMING
+    _, result = run_trajectory(trajectory_client, names, [])
+    assert result.error_code == FollowTrajectory.Result.EMPTY_TRAJECTORY
+
+
+def test_cancel_stops_the_arm(streams, trajectory_client):
+    names = list(streams["joints"].messages[-1].name)
+    q = np.array(streams["joints"].messages[-1].position)
+    goal = FollowTrajectory.Goal(trajectory=JointTrajectory(joint_names=names))
+    goal.trajectory.points = [JointTrajectoryPoint(
+        positions=(q + np.array([1.0, 0, 0, 0, 0, 0])).tolist(), time_from_start=to_duration(5.0))]
+    handle = wait_future(trajectory_client.send_goal_async(goal), 10.0, "acceptance")
+    time.sleep(0.5)
+    asked = time.monotonic()
+    wait_future(handle.cancel_goal_async(), 5.0, "cancel response")
+    result = wait_future(handle.get_result_async(), 5.0, "result").result
+    assert time.monotonic() - asked < 1.0
+    assert result.error_code == FollowTrajectory.Result.CANCELED
+    assert 0.0 < result.final_positions[0] - q[0] < 0.9
+
+
+def test_same_seed_gives_the_same_scene(streams, ros_client):
+    def scene(seed):
+        assert reset(ros_client, SCENARIO, seed).success
+        msg = latest_truth(streams, time.monotonic())
+        return [(o.class_name, o.pose.position.x, o.pose.position.y, o.pose.orientation.z)
+                for o in msg.objects]
+
+    first, second, other = scene(11), scene(11), scene(12)
+    assert [v[0] for v in first] == [v[0] for v in second]
+    # The scene keeps being simulated between messages: equal up to settling (< 1 mm).
+    np.testing.assert_allclose([v[1:] for v in first], [v[1:] for v in second], atol=1e-3)
+    assert not np.allclose([v[1:] for v in first], [v[1:] for v in other], atol=1e-2)
+
+
+def test_unknown_scenario_is_rejected_and_the_node_keeps_serving(ros_client):
+    response = reset(ros_client, "kitchen", 1)
+    assert not response.success
+    assert response.error_code == ResetScene.Response.UNKNOWN_SCENARIO
+    assert "known_classes" in response.error_msg
+    assert reset(ros_client, "unknown_classes", 1).success
+    assert reset(ros_client).success
+
+
+def test_suction_in_free_air_grasps_nothing(ros_client):
+    reset(ros_client)
+    response = call(ros_client, SetSuction, "/suction/set", SetSuction.Request(enable=True))
+    assert not response.success and not response.holding
+    assert response.error_code == SetSuction.Response.NO_CONTACT
+    assert response.error_msg
+
+
+def test_suction_lifts_an_object_it_touches(streams, trajectory_client, ros_client, local_world):
+    reset(ros_client)
+    truth = local_world.reset(SCENARIO, SEED)
+    box = next(i for i, o in enumerate(truth.objects) if not o.is_target)
+    x, y, z = truth.objects[box].position
+    top = z + truth.objects[box].size[2] / 2
+    down = np.array([1.0, 0.0, 0.0, 0.0])  # tool z axis along world -z
+    above = local_world.inverse_kinematics(np.array([x, y, top + 0.06]), down)
+    touch = local_world.inverse_kinematics(np.array([x, y, top + 0.001]), down)
+    assert above is not None and touch is not None
+    names = local_world.arm_joint_names
+    _, result = run_trajectory(trajectory_client, names, [(2.0, above), (3.0, touch)])
+    assert result.success, result.error_msg
+    response = call(ros_client, SetSuction, "/suction/set", SetSuction.Request(enable=True))
+    assert response.success and response.grasp_contact and response.holding, response.error_msg
+    _, result = run_trajectory(trajectory_client, names, [(1.5, above)])
+    assert result.success, result.error_msg
+    lifted = latest_truth(streams, time.monotonic())
+    assert lifted.held_object == box
+    assert lifted.objects[box].pose.position.z > z + 0.04
+    response = call(ros_client, SetSuction, "/suction/set", SetSuction.Request(enable=False))
+    assert response.success and not response.holding
