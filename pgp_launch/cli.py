@@ -1,0 +1,60 @@
+"""``scripts/launch_graph.py``: run a graph until Ctrl-C, SIGTERM or ``--duration``."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from pathlib import Path
+
+from pgp_launch.config import GraphConfigError, load_graph_config
+from pgp_launch.graph import Graph, NodesNotReadyError
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse arguments, run the graph, return the exit status."""
+    parser = argparse.ArgumentParser(description="Start the pgp-fetch node graph.")
+    parser.add_argument("config", type=Path, help="graph YAML, e.g. config/graph.yaml")
+    record = parser.add_mutually_exclusive_group()
+    record.add_argument("--record", action="store_true", default=None,
+                        help="record a bag (overrides record.enable)")
+    record.add_argument("--no-record", dest="record", action="store_false")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop after this many seconds (default: run until Ctrl-C)")
+    parser.add_argument("--log-root", type=Path, default=None, help="default: the config's")
+    args = parser.parse_args(argv)
+    try:
+        config = load_graph_config(args.config)
+    except GraphConfigError as err:
+        print(f"launch_graph: {err}", file=sys.stderr)
+        return 2
+    if args.record is not None:
+        config = config.with_record(args.record)
+    # Explicit for SIGINT too: a shell starting us in the background sets it to SIG_IGN.
+    signal.signal(signal.SIGINT, _raise_interrupt)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    graph = Graph(config, log_root=args.log_root)
+    status = 0
+    try:
+        graph.start()
+        graph.wait_ready()
+        deadline = None if args.duration is None else time.monotonic() + args.duration
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.2 if deadline is None else min(0.2, max(0.0, deadline - time.monotonic())))
+    except KeyboardInterrupt:
+        print("[launcher] stopping", file=sys.stderr, flush=True)
+    except NodesNotReadyError as err:
+        print(f"launch_graph: {err}", file=sys.stderr)
+        status = 1
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        graph.stop()
+    if graph.bag_path is not None:
+        print(f"[launcher] bag: {graph.bag_path}", file=sys.stderr, flush=True)
+    return status

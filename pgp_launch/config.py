@@ -1,0 +1,200 @@
+"""The graph description: which nodes to start, with what parameters, and what to record.
+
+Parsed from YAML into frozen dataclasses so that a typo in ``config/graph.yaml`` fails at
+load time with the offending key named, not half-way through a run.
+"""
+
+from __future__ import annotations
+
+import keyword
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+RECORDER_NODE = "bag_recorder"
+RECORDER_MODULE = "pgp_bag.recorder"
+
+
+class GraphConfigError(ValueError):
+    """The graph YAML is malformed; the message names the key at fault."""
+
+
+@dataclass(frozen=True)
+class RestartPolicy:
+    """Exponential backoff for respawning dead nodes.
+
+    A node that crashes at once would otherwise be restarted in a tight loop; one that ran
+    for ``reset_after_s`` is considered healthy again and its next restart is quick.
+    """
+
+    initial_delay_s: float = 0.5
+    factor: float = 2.0
+    max_delay_s: float = 8.0
+    reset_after_s: float = 10.0
+
+    def delay(self, consecutive_failures: int) -> float:
+        """Delay before restart number ``consecutive_failures`` (1-based) of a series."""
+        growth = self.factor ** (consecutive_failures - 1)
+        return min(self.max_delay_s, self.initial_delay_s * growth)
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node process: ``python -m <module> --ros-args -r __node:=<name> --params-file``."""
+
+    name: str
+    module: str
+    parameters: dict[str, Any] = field(default_factory=dict)
+    respawn: bool = True
+    # Extra environment variables for this node only (e.g. OMP_NUM_THREADS).
+    env: dict[str, str] = field(default_factory=dict)
+    # Arguments placed before --ros-args, for modules that take their own options.
+    args: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class RecordConfig:
+    """The optional bag recording of a run, done by one more supervised process."""
+
+    enable: bool = False
+    # Topic names, or empty for every topic discovered in the graph.
+    topics: tuple[str, ...] = ()
+    exclude: tuple[str, ...] = ("/parameter_events", "/rosout")
+    # Each run writes <output>/<run id>/ (a rosbag2 folder: metadata.yaml + .mcap).
+    output: Path = Path("runs/bags")
+
+
+@dataclass(frozen=True)
+class GraphConfig:
+    """A whole graph: nodes, options every node shares, recording, time limits."""
+
+    nodes: tuple[NodeSpec, ...]
+    use_sim_time: bool = False
+    # The node that publishes /clock; it is the one node not given use_sim_time.
+    clock_publisher: str | None = None
+    record: RecordConfig = field(default_factory=RecordConfig)
+    restart: RestartPolicy = field(default_factory=RestartPolicy)
+    ready_timeout_s: float = 30.0
+    # SIGTERM to SIGKILL grace period when stopping.
+    stop_timeout_s: float = 5.0
+    log_root: Path = Path("logs")
+
+    def with_record(self, enable: bool) -> GraphConfig:
+        """This config with recording switched on or off (for --record / --no-record)."""
+        return replace(self, record=replace(self.record, enable=enable))
+
+    def node_parameters(self, spec: NodeSpec) -> dict[str, Any]:
+        """The ROS parameters ``spec`` is started with, global options included."""
+        params: dict[str, Any] = {}
+        if self.use_sim_time and spec.name != self.clock_publisher and spec.name != RECORDER_NODE:
+            params["use_sim_time"] = True
+        params.update(spec.parameters)
+        return params
+
+    def recorder_spec(self, bag_path: Path) -> NodeSpec:
+        """The recorder as a node of the graph, writing ``bag_path``."""
+        args = ["--output", str(bag_path)]
+        if self.record.topics:
+            args += ["--topics", *self.record.topics]
+        if self.record.exclude:
+            args += ["--exclude", *self.record.exclude]
+        # Not respawned: a second recorder would need a second bag, which hides the gap.
+        return NodeSpec(name=RECORDER_NODE, module=RECORDER_MODULE, respawn=False, args=tuple(args))
+
+
+def _check_keys(where: str, data: dict[str, Any], allowed: set[str]) -> None:
+    if unknown := sorted(set(data) - allowed):
+        raise GraphConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+
+
+def _mapping(where: str, value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise GraphConfigError(f"{where}: expected a mapping, got {type(value).__name__}")
+    return value
+
+
+def _node(index: int, data: Any) -> NodeSpec:
+    where = f"nodes[{index}]"
+    data = _mapping(where, data)
+    _check_keys(where, data, {"name", "module", "parameters", "respawn", "env", "args"})
+    for key in ("name", "module"):
+        if not isinstance(data.get(key), str) or not data[key]:
+            raise GraphConfigError(f"{where}: '{key}' must be a non-empty string")
+    name = data["name"]
+    if not name.isidentifier() or keyword.iskeyword(name):
+        raise GraphConfigError(f"{where}: node name {name!r} is not a valid ROS node name")
+    return NodeSpec(
+        name=name,
+        module=data["module"],
+        parameters=_mapping(f"{where}.parameters", data.get("parameters")),
+        respawn=bool(data.get("respawn", True)),
+        env={k: str(v) for k, v in _mapping(f"{where}.env", data.get("env")).items()},
+        args=tuple(str(a) for a in data.get("args") or ()),
+    )
+
+
+def _record(data: Any) -> RecordConfig:
+    data = _mapping("record", data)
+    _check_keys("record", data, {"enable", "topics", "exclude", "output"})
+    topics = data.get("topics", "all")
+    if topics == "all" or topics is None:
+        topics = ()
+    elif not isinstance(topics, list) or not all(isinstance(t, str) for t in topics):
+        raise GraphConfigError("record.topics: expected 'all' or a list of topic names")
+    defaults = RecordConfig()
+    return RecordConfig(
+        enable=bool(data.get("enable", False)),
+        topics=tuple(topics),
+        exclude=tuple(data.get("exclude", defaults.exclude)),
+        output=Path(data.get("output", defaults.output)),
+    )
+
+
+def parse_graph_config(data: Any) -> GraphConfig:
+    """Build a :class:`GraphConfig` from the parsed YAML document."""
+    data = _mapping("graph", data)
+    _check_keys(
+        "graph",
+        data,
+        {"nodes", "use_sim_time", "clock_publisher", "record", "restart", "ready_timeout_s",
+         "stop_timeout_s", "log_root"},
+    )
+    raw_nodes = data.get("nodes")
+    if not isinstance(raw_nodes, list) or not raw_nodes:
+        raise GraphConfigError("graph: 'nodes' must be a non-empty list")
+    nodes = tuple(_node(i, n) for i, n in enumerate(raw_nodes))
+    names = [n.name for n in nodes]
+    if duplicates := sorted({n for n in names if names.count(n) > 1}):
+        raise GraphConfigError(f"graph: duplicate node names {duplicates}")
+    restart_data = _mapping("restart", data.get("restart"))
+    _check_keys("restart", restart_data, set(RestartPolicy.__dataclass_fields__))
+    defaults = GraphConfig(nodes=nodes)
+    clock_publisher = data.get("clock_publisher")
+    if clock_publisher is not None and clock_publisher not in names:
+        raise GraphConfigError(f"graph: clock_publisher {clock_publisher!r} is not a node name")
+    return GraphConfig(
+        nodes=nodes,
+        use_sim_time=bool(data.get("use_sim_time", False)),
+        clock_publisher=clock_publisher,
+        record=_record(data.get("record")),
+        restart=RestartPolicy(**{k: float(v) for k, v in restart_data.items()}),
+        ready_timeout_s=float(data.get("ready_timeout_s", defaults.ready_timeout_s)),
+        stop_timeout_s=float(data.get("stop_timeout_s", defaults.stop_timeout_s)),
+        log_root=Path(data.get("log_root", defaults.log_root)),
+    )
+
+
+def load_graph_config(path: Path | str) -> GraphConfig:
+    """Read a graph YAML file (format: see ``config/graph.yaml``)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise GraphConfigError(f"cannot read {path}: {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise GraphConfigError(f"{path}: invalid YAML: {err}") from None
+    return parse_graph_config(data)
