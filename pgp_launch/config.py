@@ -85,6 +85,16 @@ class GraphConfig:
         """This config with recording switched on or off (for --record / --no-record)."""
         return replace(self, record=replace(self.record, enable=enable))
 
+    def with_parameter(self, node: str, key: str, value: Any) -> GraphConfig:
+        """This config with one node parameter set (for --param NODE.KEY=VALUE)."""
+        if node not in {n.name for n in self.nodes}:
+            raise GraphConfigError(f"--param: no node named {node!r}")
+        nodes = tuple(
+            replace(n, parameters={**n.parameters, key: value}) if n.name == node else n
+            for n in self.nodes
+        )
+        return replace(self, nodes=nodes)
+
     def node_parameters(self, spec: NodeSpec) -> dict[str, Any]:
         """The ROS parameters ``spec`` is started with, global options included."""
         params: dict[str, Any] = {}

@@ -64,7 +64,9 @@ class Graph:
         log_root: Path | None = None,
         extra_env: dict[str, str] | None = None,
         announce: Callable[[str], None] = _print,
+        bag_path: Path | None = None,
     ) -> None:
+        """``bag_path``: the recording's exact folder (default ``<record.output>/<run id>``)."""
         self.config = config
         self._announce = announce
         self._extra_env = extra_env or {}
@@ -78,6 +80,7 @@ class Graph:
         self._stopping = threading.Event()
         self._supervisor: threading.Thread | None = None
         self.log_dir = Path()
+        self._bag_path = bag_path
         self.bag_path: Path | None = None
         self.env: dict[str, str] = {}
 
@@ -96,7 +99,7 @@ class Graph:
         self.env.update(self._extra_env)
         specs = list(self.config.nodes)
         if self.config.record.enable:
-            self.bag_path = (self.config.record.output / run_id).resolve()
+            self.bag_path = (self._bag_path or self.config.record.output / run_id).resolve()
             # First, so that it is subscribing by the time the others publish.
             specs.insert(0, self.config.recorder_spec(self.bag_path))
         for spec in specs:
