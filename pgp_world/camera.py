@@ -1,10 +1,11 @@
 """Rendering with PyBullet's TinyRenderer, and the pinhole model that matches it exactly.
 
 PyBullet's OpenGL-style projection with a vertical field of view and aspect W/H has square
-pixels, so fx = fy = (H/2) / tan(fov/2). TinyRenderer samples pixel index u at normalised
-device x = 2u/W - 1, so the principal point is (W/2, H/2) in pixel-index coordinates
-(measured: back-projected depth meets ray casts to within 1e-6 m). Depth buffer values are
-turned into z-depth in metres with the near/far planes of the same projection.
+pixels, so fx = fy = (H/2) / tan(fov/2). TinyRenderer samples column u at normalised device
+x = 2u/W - 1 and, rows being flipped, row v at y = 1 - 2(v + 1)/H, so the principal point
+in pixel-index coordinates is (W/2, H/2 - 1); measured on slanted planes, back-projected
+depth then meets ray casts to within 1e-6 m. Depth buffer values are turned into z-depth in
+metres with the near/far planes of the same projection.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from scipy.spatial.transform import Rotation
 
 from pgp_world.config import CameraConfig
 from pgp_world.records import CameraImage, CameraIntrinsics
+
+_FAR_BUFFER = 1e-6
 
 
 @cache
@@ -33,7 +36,7 @@ def intrinsics(camera: CameraConfig) -> CameraIntrinsics:
     focal = (camera.height / 2.0) / np.tan(np.radians(camera.fov_deg) / 2.0)
     return CameraIntrinsics(
         width=camera.width, height=camera.height, fx=float(focal), fy=float(focal),
-        cx=camera.width / 2.0, cy=camera.height / 2.0,
+        cx=camera.width / 2.0, cy=camera.height / 2.0 - 1.0,
     )
 
 
@@ -54,10 +57,14 @@ def optical_pose(camera: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def linear_depth(buffer: np.ndarray, near: float, far: float) -> np.ndarray:
-    """Metric z-depth from OpenGL depth-buffer values; NaN where the far plane was reached."""
+    """Metric z-depth from OpenGL depth-buffer values; NaN where the far plane was reached.
+
+    The cleared buffer reads 1 - 2^-24 in float32, so anything within _FAR_BUFFER of 1 (well
+    under a millimetre before `far`) counts as no hit.
+    """
     buffer = np.asarray(buffer, dtype=np.float64)
     depth = far * near / (far - (far - near) * buffer)
-    depth[buffer >= 1.0] = np.nan
+    depth[buffer >= 1.0 - _FAR_BUFFER] = np.nan
     return depth.astype(np.float32)
 
 
