@@ -79,9 +79,11 @@ class Player:
         self.published = 0
 
     def wait_for_subscribers(self, timeout_s: float) -> bool:
-        """Wait until every topic's publisher has matched a subscriber; False on timeout."""
+        """Wait until every topic's publisher (and a synthesised /clock's) has matched a
+        subscriber; False on timeout."""
+        publishers = [*self.publishers.values(), *([self._clock] if self._clock else [])]
         deadline = time.monotonic() + timeout_s
-        while any(p.get_subscription_count() == 0 for p in self.publishers.values()):
+        while any(p.get_subscription_count() == 0 for p in publishers):
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.01)

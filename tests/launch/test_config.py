@@ -1,0 +1,84 @@
+"""The graph YAML: parsing, validation errors that name the key, derived parameters."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pgp_launch.config import (
+    RECORDER_NODE,
+    GraphConfigError,
+    RestartPolicy,
+    load_graph_config,
+    parse_graph_config,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_default_graph_starts_sim_bridge_and_records() -> None:
+    config = load_graph_config(REPO / "config" / "graph.yaml")
+    (sim,) = config.nodes
+    assert (sim.name, sim.module, sim.respawn) == ("sim_bridge", "sim_bridge.node", True)
+    assert sim.parameters["scenario"] == "known_classes"
+    assert sim.parameters["image_width"] == 320 and sim.parameters["real_time_factor"] == 1.0
+    assert config.record.enable and config.record.topics == ()
+    # sim_bridge publishes /clock, so it alone runs on wall time.
+    assert "use_sim_time" not in config.node_parameters(sim)
+
+
+def test_use_sim_time_goes_to_every_node_but_the_clock_publisher() -> None:
+    config = parse_graph_config({
+        "use_sim_time": True,
+        "clock_publisher": "sim",
+        "nodes": [{"name": "sim", "module": "a"}, {"name": "belief", "module": "b",
+                                                    "parameters": {"k": 3}}],
+    })
+    sim, belief = config.nodes
+    assert config.node_parameters(belief) == {"use_sim_time": True, "k": 3}
+    assert config.node_parameters(sim) == {}
+    recorder = config.recorder_spec(Path("/tmp/x"))
+    assert recorder.name == RECORDER_NODE and not recorder.respawn
+    assert config.node_parameters(recorder) == {}
+    assert recorder.args[:2] == ("--output", "/tmp/x")
+
+
+@pytest.mark.parametrize(
+    ("document", "fragment"),
+    [
+        ({"nodes": []}, "'nodes' must be a non-empty list"),
+        ({"nodes": [{"name": "a"}]}, "nodes[0]: 'module'"),
+        ({"nodes": [{"name": "a", "module": "m", "respwan": True}]}, "unknown key(s) ['respwan']"),
+        ({"nodes": [{"name": "a b", "module": "m"}]}, "not a valid ROS node name"),
+        ({"nodes": [{"name": "a", "module": "m"}] * 2}, "duplicate node names ['a']"),
+        ({"nodes": [{"name": "a", "module": "m"}], "clock_publisher": "z"}, "clock_publisher"),
+        ({"nodes": [{"name": "a", "module": "m"}], "record": {"topics": 3}}, "record.topics"),
+        ({"nodes": [{"name": "a", "module": "m"}], "restart": {"delay": 1}}, "restart"),
+    ],
+)
+def test_malformed_graphs_name_the_fault(document: dict, fragment: str) -> None:
+    with pytest.raises(GraphConfigError) as err:
+        parse_graph_config(document)
+    assert fragment in str(err.value)
+
+
+def test_unreadable_yaml_is_a_config_error(tmp_path: Path) -> None:
+    path = tmp_path / "g.yaml"
+    path.write_text("nodes: [\n")
+    with pytest.raises(GraphConfigError, match="invalid YAML"):
+        load_graph_config(path)
+    with pytest.raises(GraphConfigError, match="cannot read"):
+        load_graph_config(tmp_path / "missing.yaml")
+
+
+def test_parameter_override_and_unknown_node() -> None:
+    config = parse_graph_config({"nodes": [{"name": "a", "module": "m", "parameters": {"x": 1}}]})
+    assert config.with_parameter("a", "y", 2).nodes[0].parameters == {"x": 1, "y": 2}
+    with pytest.raises(GraphConfigError, match="no node named 'b'"):
+        config.with_parameter("b", "y", 2)
+
+
+def test_backoff_doubles_from_half_a_second_up_to_the_cap() -> None:
+    policy = RestartPolicy()
+    assert [policy.delay(n) for n in range(1, 7)] == [0.5, 1.0, 2.0, 4.0, 8.0, 8.0]
