@@ -15,7 +15,7 @@ from pathlib import Path
 from rosbags.interfaces import Connection, ConnectionExtRosbag2, Qos
 from rosbags.rosbag2 import Reader, ReaderError
 
-from pgp_bag.errors import BagError, BagMetadataError, BagStorageError
+from pgp_bag.errors import BagError, BagMetadataError, BagStorageError, BagTypeError
 from pgp_bag.types import project_typestore, require_known
 
 METADATA = "metadata.yaml"
@@ -84,7 +84,10 @@ class BagReader:
     def _topic_infos(self, connections: list[Connection]) -> dict[str, TopicInfo]:
         topics: dict[str, TopicInfo] = {}
         for conn in connections:
-            require_known(conn.msgtype)
+            try:
+                require_known(conn.msgtype)
+            except BagTypeError as err:
+                raise BagTypeError(f"{self.path}: topic {conn.topic}: {err}") from None
             ext = conn.ext
             qos = ext.offered_qos_profiles if isinstance(ext, ConnectionExtRosbag2) else []
             if conn.topic in topics:

@@ -1,0 +1,155 @@
+"""Damaged bags are refused with a typed error and a reason; the CLI says it in one line."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pgp_bag.errors import (
+    BagError,
+    BagExistsError,
+    BagMetadataError,
+    BagStorageError,
+    BagTypeError,
+)
+from pgp_bag.reader import BagReader, open_verified
+from pgp_bag.writer import BagWriter
+
+REPO = Path(__file__).resolve().parents[2]
+SMOKE = REPO / "bags" / "sim_bridge_smoke"
+
+
+@pytest.fixture
+def bag(tmp_path: Path) -> Path:
+    """A private copy of the committed smoke bag, to damage."""
+    return Path(shutil.copytree(SMOKE, tmp_path / "bag"))
+
+
+def _mcap(bag: Path) -> Path:
+    return next(bag.glob("*.mcap"))
+
+
+def _edit_metadata(bag: Path, change: Callable[[dict], None]) -> None:
+    path = bag / "metadata.yaml"
+    document = yaml.safe_load(path.read_text())
+    change(document["rosbag2_bagfile_information"])
+    path.write_text(yaml.safe_dump(document))
+
+
+def test_the_smoke_bag_is_whole() -> None:
+    with open_verified(SMOKE) as reader:
+        assert reader.topics["/camera/color/image_raw"].msgtype == "sensor_msgs/msg/Image"
+        assert reader.topics["/sim/ground_truth"].msgtype == "pgp_interfaces/msg/GroundTruth"
+        assert reader.topics["/clock"].count > 0
+        assert reader.message_count == sum(1 for _ in reader.messages())
+
+
+def _no_metadata(bag: Path) -> None:
+    (bag / "metadata.yaml").unlink()
+
+
+def _garbage_metadata(bag: Path) -> None:
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+
+
+def _metadata_without_topics(bag: Path) -> None:
+    _edit_metadata(bag, lambda m: m.pop("topics_with_message_count"))
+
+
+def _future_version(bag: Path) -> None:
+    _edit_metadata(bag, lambda m: m.update(version=42))
+
+
+def _no_mcap(bag: Path) -> None:
+    _mcap(bag).unlink()
+
+
+def _empty_mcap(bag: Path) -> None:
+    _mcap(bag).write_bytes(b"")
+
+
+def _cut_mcap(bag: Path) -> None:
+    data = _mcap(bag).read_bytes()
+    _mcap(bag).write_bytes(data[: len(data) // 2])
+
+
+def _scribbled_mcap(bag: Path) -> None:
+    path = _mcap(bag)
+    data = bytearray(path.read_bytes())
+    data[8:4096] = b"\xff" * (4096 - 8)  # the header record and the first chunk's start
+    path.write_bytes(bytes(data))
+
+
+def _unknown_type(bag: Path) -> None:
+    def rename(meta: dict) -> None:
+        meta["topics_with_message_count"][0]["topic_metadata"]["type"] = "nope_msgs/msg/Nope"
+
+    _edit_metadata(bag, rename)
+
+
+def _wrong_count(bag: Path) -> None:
+    def inflate(meta: dict) -> None:
+        for topic in meta["topics_with_message_count"]:
+            if topic["topic_metadata"]["name"] == "/clock":
+                topic["message_count"] += 5
+
+    _edit_metadata(bag, inflate)
+
+
+DAMAGE = [
+    (_no_metadata, BagMetadataError, "recorder was killed"),
+    (_garbage_metadata, BagMetadataError, "bad metadata.yaml"),
+    (_metadata_without_topics, BagMetadataError, "topics_with_message_count"),
+    (_future_version, BagMetadataError, "version 42"),
+    (_no_mcap, BagStorageError, "missing"),
+    (_empty_mcap, BagStorageError, "cut short or empty"),
+    (_cut_mcap, BagStorageError, "cut short"),
+    (_scribbled_mcap, BagStorageError, "corrupt"),
+    (_unknown_type, BagTypeError, "nope_msgs/msg/Nope"),
+    (_wrong_count, BagMetadataError, "the storage holds"),
+]
+
+
+@pytest.mark.parametrize(("damage", "error", "reason"), DAMAGE, ids=[d[0].__name__ for d in DAMAGE])
+def test_damaged_bag_is_rejected_with_a_reason(
+    bag: Path, damage: Callable[[Path], None], error: type[BagError], reason: str
+) -> None:
+    damage(bag)
+    with pytest.raises(error) as err:
+        open_verified(bag).close()
+    assert reason in str(err.value)
+    assert str(bag) in str(err.value)
+
+
+@pytest.mark.parametrize("damage", [_cut_mcap, _no_metadata], ids=["cut", "no_metadata"])
+def test_player_cli_refuses_damaged_bag_in_one_line(bag: Path, damage: Callable) -> None:
+    damage(bag)
+    result = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "play_bag.py"), str(bag)],
+        capture_output=True, text=True, timeout=60, cwd=REPO,
+    )
+    assert result.returncode == 1
+    assert result.stderr.startswith("play_bag: ") and result.stderr.count("\n") == 1
+    assert "Traceback" not in result.stderr
+
+
+def test_writer_never_overwrites(bag: Path) -> None:
+    with pytest.raises(BagExistsError, match="exists already"):
+        BagWriter(bag)
+
+
+def test_writer_refuses_unknown_types(tmp_path: Path) -> None:
+    writer = BagWriter(tmp_path / "new")
+    with pytest.raises(BagTypeError, match="unknown"):
+        writer.add_topic("/x", "nope_msgs/msg/Nope", [])
+    with pytest.raises(BagTypeError, match="not a message type"):
+        writer.add_topic("/x/_action/feedback", "pgp_interfaces/action/Fetch_FeedbackMessage", [])
+    writer.close()
+    with BagReader(tmp_path / "new") as reader:
+        assert reader.topics == {}
