@@ -44,15 +44,16 @@ class FastRng:
         """A uniform index in range(n)."""
         return min(int(self.random() * n), n - 1)
 
-    def weighted_index(self, weights: Sequence[float], total: float | None = None) -> int:
+    def weighted_index(self, weights: Sequence[float]) -> int:
         """An index drawn with probability weights[i] / sum(weights); uniform if all are 0."""
-        if total is None:
-            total = float(sum(weights))
-        if total <= 0.0:
-            return self.index(len(weights))
-        cumulative = list(itertools.accumulate(weights))
+        return self.cumulative_index(list(itertools.accumulate(weights)))
+
+    def cumulative_index(self, cumulative: Sequence[float]) -> int:
+        """weighted_index given the running sums of the weights (O(log n))."""
+        if cumulative[-1] <= 0.0:
+            return self.index(len(cumulative))
         i = bisect.bisect_right(cumulative, self.random() * cumulative[-1])
-        return min(i, len(weights) - 1)
+        return min(i, len(cumulative) - 1)
 
     def spawn(self) -> FastRng:
         """An independent child stream (for a sub-task that must not shift this stream)."""

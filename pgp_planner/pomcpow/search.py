@@ -8,6 +8,7 @@ wave_size = 1 this is exactly sequential POMCPOW.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -121,7 +122,7 @@ class POMCPOW:
             deadline = start + opts.deadline_s
         rng = FastRng(opts.seed if seed is None else seed)
         roots, weights = self._live_particles(belief)
-        total_weight = float(sum(weights))
+        cumulative = list(itertools.accumulate(weights))
         tree = SearchTree(history)
         records: list[SimulationRecord] | None = [] if record else None
         done, next_check, stop_reason = 0, 0, "budget"
@@ -135,7 +136,7 @@ class POMCPOW:
                 if stop_reason != "budget":
                     break
             wave = [
-                self._descend(tree, roots[rng.weighted_index(weights, total_weight)],
+                self._descend(tree, roots[rng.cumulative_index(cumulative)],
                               depth_limit, rng, record)
                 for _ in range(min(opts.wave_size, budget - done))
             ]
@@ -193,8 +194,7 @@ class POMCPOW:
             tree.a_visits[ha] += 1
             tree.a_value_sum[ha] -= loss
             if not new:
-                i = rng.weighted_index(tree.b_weights[hao], tree.b_weight_sum[hao])
-                next_state = tree.b_particles[hao][i]
+                next_state = tree.resample(hao, rng.random())
                 reward = domain.reward(state, action, next_state)
                 terminal = domain.is_terminal(next_state)
             path.append((h, ha, hao, reward))

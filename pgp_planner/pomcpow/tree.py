@@ -8,6 +8,7 @@ ids, because they hold domain objects and grow one item at a time.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Hashable
 
 import numpy as np
@@ -31,7 +32,7 @@ class SearchTree:
         self.b_children: list[list[int]] = []
         self.b_particles: list[list[State]] = []
         self.b_weights: list[list[float]] = []
-        self.b_weight_sum: list[float] = []
+        self.b_cumulative: list[list[float]] = []  # running sums of b_weights, for bisection
         # Action nodes.
         self.a_parent = np.full(capacity, -1, dtype=np.int64)
         self.a_visits = np.zeros(capacity, dtype=np.int64)
@@ -63,7 +64,7 @@ class SearchTree:
         self.b_children.append([])
         self.b_particles.append([])
         self.b_weights.append([])
-        self.b_weight_sum.append(0.0)
+        self.b_cumulative.append([])
         self.num_belief += 1
         return node
 
@@ -86,7 +87,18 @@ class SearchTree:
         """Append s' with weight Z(o | s, a, s') to B(hao), W(hao)."""
         self.b_particles[belief].append(state)
         self.b_weights[belief].append(weight)
-        self.b_weight_sum[belief] += weight
+        cumulative = self.b_cumulative[belief]
+        cumulative.append(cumulative[-1] + weight if cumulative else weight)
+
+    def resample(self, belief: int, u: float) -> State:
+        """The particle of B(hao) at uniform draw u in [0, 1), chosen with probability
+        W[i] / sum W in O(log m); uniformly if every weight is zero."""
+        cumulative = self.b_cumulative[belief]
+        n = len(cumulative)
+        if cumulative[-1] <= 0.0:
+            return self.b_particles[belief][min(int(u * n), n - 1)]
+        i = bisect.bisect_right(cumulative, u * cumulative[-1])
+        return self.b_particles[belief][min(i, n - 1)]
 
     # ----- reading -----
     def q(self, action_node: int) -> float:
