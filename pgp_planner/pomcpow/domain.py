@@ -38,11 +38,11 @@ class ParticleBelief:
 class History:
     """An executed history h = (o0, a1, o1, ..., at, ot): what the networks read."""
 
-    observations: list[Observation] = field(default_factory=list)
+    observations: list[Observation]
     actions: list[Action] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        if self.observations and len(self.observations) != len(self.actions) + 1:
+        if len(self.observations) != len(self.actions) + 1:
             raise ValueError("a history holds one more observation than actions")
 
     def extended(self, actions: Sequence[Action], observations: Sequence[Observation]) -> History:

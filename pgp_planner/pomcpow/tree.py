@@ -22,7 +22,8 @@ class SearchTree:
     """Belief nodes 0..num_belief-1 (0 is the root) and action nodes 0..num_action-1."""
 
     def __init__(self, root_history: History | None = None, capacity: int = 256) -> None:
-        self.root_history = root_history or History()
+        # Without a given prefix, o0 is unknown (None): histories still line up.
+        self.root_history = History([None], []) if root_history is None else root_history
         # Belief nodes.
         self.b_parent = np.full(capacity, -1, dtype=np.int64)
         self.b_depth = np.zeros(capacity, dtype=np.int64)
