@@ -38,14 +38,14 @@ from pgp_world.transforms import invert, matrix_to_pose, pose_to_matrix, yaw_qua
 SCENARIOS: tuple[str, ...] = ("known_classes", "unknown_classes")
 REST_POSITIONS = np.array([0.0, -2.094, 2.07, -1.57, -1.57, 0.0])
 ROBOT_BASE_YAW = np.pi  # turns the DH arm (which reaches along -x at zero) towards the cabinet
-_CUP_LINK = 7  # URDF link order: six arm links, tool0, suction_cup
+_TOOL_LINK, _CUP_LINK = 6, 7  # URDF link order: six arm links, tool0, suction_cup
 _TIP = np.eye(4)
 _TIP[2, 3] = TIP_OFFSET
 
 
 @dataclass(frozen=True)
 class _Grip:
-    """An active suction grasp: the held object and its pose in the cup's inertial frame."""
+    """An active suction grasp: the held object and its pose in the tool's inertial frame."""
 
     index: int
     relative: np.ndarray
@@ -221,8 +221,8 @@ class World:
             p.resetJointState(self.robot, joint, value, 0.0, physicsClientId=self.client)
         self.command_joint_positions(q)
         if self._grip is not None:
-            cup = self._cup_inertial_frame()
-            position, orientation = matrix_to_pose(cup @ self._grip.relative)
+            tool = self._tool_inertial_frame()
+            position, orientation = matrix_to_pose(tool @ self._grip.relative)
             self.set_object_pose(self._grip.index, position, orientation)
 
     def command_joint_positions(self, q: np.ndarray) -> None:
@@ -318,7 +318,7 @@ class World:
         position, orientation = p.getBasePositionAndOrientation(
             self._bodies[index], physicsClientId=self.client
         )
-        relative = invert(self._cup_inertial_frame()) @ pose_to_matrix(
+        relative = invert(self._tool_inertial_frame()) @ pose_to_matrix(
             np.array(position), np.array(orientation)
         )
         self._attach(_Grip(index, relative))
@@ -329,18 +329,22 @@ class World:
         self._release()
         return SuctionResult(True, self.grasp_contact, False, "")
 
-    def _cup_inertial_frame(self) -> np.ndarray:
+    def _tool_inertial_frame(self) -> np.ndarray:
         state = p.getLinkState(
-            self.robot, _CUP_LINK, computeForwardKinematics=True, physicsClientId=self.client
+            self.robot, _TOOL_LINK, computeForwardKinematics=True, physicsClientId=self.client
         )
         return pose_to_matrix(np.array(state[0]), np.array(state[1]))
 
     def _attach(self, grip: _Grip) -> None:
-        position, orientation = matrix_to_pose(grip.relative)
+        # The constraint pivots at the suction tip, where a real cup holds: pivoting at the
+        # tool's centre of mass let an off-centre load (a hammer by its head) swing 0.9 rad.
+        tool_to_tip = invert(self._tool_inertial_frame()) @ pose_to_matrix(*self.tool_pose())
+        parent_position, parent_orientation = matrix_to_pose(tool_to_tip)
+        child_position, child_orientation = matrix_to_pose(invert(grip.relative) @ tool_to_tip)
         self._constraint = p.createConstraint(
-            self.robot, _CUP_LINK, self._bodies[grip.index], -1, p.JOINT_FIXED,
-            (0.0, 0.0, 0.0), position, (0.0, 0.0, 0.0), orientation, (0.0, 0.0, 0.0, 1.0),
-            physicsClientId=self.client,
+            self.robot, _TOOL_LINK, self._bodies[grip.index], -1, p.JOINT_FIXED,
+            (0.0, 0.0, 0.0), parent_position, child_position, parent_orientation,
+            child_orientation, physicsClientId=self.client,
         )
         p.changeConstraint(
             self._constraint, maxForce=self.config.suction_max_force, physicsClientId=self.client

@@ -7,7 +7,7 @@ import pytest
 
 from pgp_world import World
 from pgp_world.fixtures import SHELF_TOP
-from pgp_world.transforms import yaw_quaternion
+from pgp_world.transforms import pose_to_matrix, rotation_angle, yaw_quaternion
 
 DOWN = np.array([1.0, 0.0, 0.0, 0.0])  # tip z axis along -z: a top grasp
 
@@ -84,3 +84,25 @@ def test_teleporting_the_arm_carries_the_held_object(world: World) -> None:
     after = world.ground_truth().objects[2].position - world.tool_pose()[0]
     assert np.allclose(before, after, atol=1e-6)
     assert world.holding and world.grasp_contact
+
+
+def test_off_centre_load_stays_rigidly_held(world: World) -> None:
+    """A hammer held by its head (centre of mass 6.5 cm away) sags only slightly."""
+    state = next(
+        s for s in (world.reset("unknown_classes", seed) for seed in range(30))
+        if s.objects[0].class_name == "hammer"
+    )
+    hammer = state.objects[0]
+    frame = pose_to_matrix(hammer.position, hammer.orientation)
+    head = (frame @ np.array([0.065, 0.0, 0.0, 1.0]))[:3]
+    top = np.array([head[0], head[1], hammer.position[2] + hammer.size[2] / 2])
+    world.set_joint_positions(world.inverse_kinematics(top + np.array([0.0, 0.0, 0.001]), DOWN))
+    assert world.suction_on().success
+    before = np.linalg.inv(pose_to_matrix(*world.tool_pose())) @ frame
+    _move_tip(world, top + np.array([0.0, 0.0, 0.1]))
+    held = world.ground_truth().objects[0]
+    after = np.linalg.inv(pose_to_matrix(*world.tool_pose())) @ pose_to_matrix(
+        held.position, held.orientation
+    )
+    assert rotation_angle(before[:3, :3], after[:3, :3]) < 0.1
+    assert np.linalg.norm(before[:3, 3] - after[:3, 3]) < 0.01
