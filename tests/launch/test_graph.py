@@ -66,7 +66,10 @@ def test_killed_node_is_back_and_publishing_within_5_s(tmp_path: Path) -> None:
                 return bool(back) and arrivals[-1] > back[0]
 
             wait_for(restarted, 5.0 - (time.monotonic() - killed), "sim_bridge back on /clock")
-            assert time.monotonic() - killed <= 5.0
+            elapsed = time.monotonic() - killed
+            print(f"kill -9 to a new /clock publisher {back[0] - killed:.2f} s, "
+                  f"to its first message {elapsed:.2f} s")
+            assert elapsed <= 5.0
             assert graph.processes["sim_bridge"].pid != old_pid
         finally:
             client.close()
