@@ -110,7 +110,7 @@ def local_world() -> Iterator[World]:
     world.close()
 
 
-def test_images_have_encoding_size_and_rate(streams):
+def test_images_have_encoding_size_and_rate(streams, local_world):
     rgb, depth, info = (streams[k] for k in ("rgb", "depth", "info"))
     start = len(rgb.messages)
     time.sleep(3.0)  # measure the rate over a window of real streaming
@@ -126,7 +126,9 @@ def test_images_have_encoding_size_and_rate(streams):
     assert np.mean(np.diff(stamps)) == pytest.approx(1.0 / RATE, rel=0.1)
     k = info.messages[-1]
     assert (k.width, k.height) == (WIDTH, HEIGHT)
-    assert k.k[2] == pytest.approx(WIDTH / 2) and k.k[5] == pytest.approx(HEIGHT / 2)
+    expected = local_world.camera_intrinsics()
+    np.testing.assert_allclose([k.k[0], k.k[4], k.k[2], k.k[5]],
+                               [expected.fx, expected.fy, expected.cx, expected.cy])
 
 
 def test_depth_matches_ground_truth_at_known_pixels(streams, local_world):
