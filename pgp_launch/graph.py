@@ -91,7 +91,12 @@ class Graph:
         return self._lease.domain_id
 
     def start(self) -> Graph:
-        """Lease a domain, write params files, start every process and the supervisor."""
+        """Lease a domain, write params files, start every process and the supervisor.
+
+        Children get SIGTERM when the thread that started them ends (PR_SET_PDEATHSIG, so
+        a crashed launcher leaves no orphans): call this from a thread that outlives the
+        graph, such as the main thread.
+        """
         self._lease = lease_domain_id()
         run_id = f"{datetime.now():%Y%m%d-%H%M%S}-d{self._lease.domain_id}"
         self.log_dir = (self._log_root / run_id).resolve()
