@@ -36,10 +36,6 @@ class FastRng:
             self._normal = self.generator.standard_normal(_BLOCK).tolist()
         return self._normal.pop()
 
-    def uniform(self, low: float, high: float) -> float:
-        """A uniform draw in [low, high)."""
-        return low + (high - low) * self.random()
-
     def index(self, n: int) -> int:
         """A uniform index in range(n)."""
         return min(int(self.random() * n), n - 1)
@@ -54,7 +50,3 @@ class FastRng:
             return self.index(len(cumulative))
         i = bisect.bisect_right(cumulative, self.random() * cumulative[-1])
         return min(i, len(cumulative) - 1)
-
-    def spawn(self) -> FastRng:
-        """An independent child stream (for a sub-task that must not shift this stream)."""
-        return FastRng(self.generator.bit_generator.seed_seq.spawn(1)[0])

@@ -10,6 +10,7 @@ from pgp_planner.domains.light_dark import LightDark
 from pgp_planner.pomcpow import (
     POMCPOW,
     ROOT,
+    FastRng,
     History,
     InvalidBudgetError,
     NoFeasibleActionError,
@@ -206,3 +207,16 @@ def test_history_of_a_node_is_the_prefix_plus_its_path():
     assert full.observations[-1] == tree.b_observation[deepest]
     parent_history, action = tree.action_history(int(tree.b_parent[deepest]))
     assert action == full.actions[-1] and len(parent_history) == len(full) - 1
+
+
+def test_fast_rng_is_seeded_and_its_weighted_draws_follow_the_weights():
+    draws = [FastRng(9).normal() for _ in range(3)]
+    assert draws[0] == draws[1] == draws[2]
+    rng = FastRng(0)
+    counts = np.bincount([rng.weighted_index([0.0, 1.0, 3.0]) for _ in range(20000)],
+                         minlength=3)
+    np.testing.assert_allclose(counts / 20000, [0.0, 0.25, 0.75], atol=0.015)
+    assert {rng.weighted_index([0.0, 0.0]) for _ in range(200)} == {0, 1}  # all zero
+    uniforms = np.array([rng.random() for _ in range(20000)])
+    assert uniforms.min() >= 0.0 and uniforms.max() < 1.0
+    assert abs(uniforms.mean() - 0.5) < 0.01
