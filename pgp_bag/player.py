@@ -34,9 +34,10 @@ from rosgraph_msgs.msg import Clock
 from pgp_bag.errors import BagError
 from pgp_bag.qos import replay_profile
 from pgp_bag.reader import BagMessage, BagReader, open_verified
-from pgp_bag.ros_cli import add_domain_argument, join_domain, stop_event_on_signals
+from pgp_bag.ros_cli import add_domain_argument, join_domain
 from pgp_bag.timeline import Timeline
 from pgp_bag.types import message_class
+from pgp_ros.spin import stop_event_on_signals
 
 CLOCK_TOPIC = "/clock"
 

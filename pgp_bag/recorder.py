@@ -26,9 +26,10 @@ from rclpy.utilities import remove_ros_args
 
 from pgp_bag.errors import BagError, BagTypeError
 from pgp_bag.qos import subscription_profile, to_bag_qos
-from pgp_bag.ros_cli import add_domain_argument, join_domain, stop_event_on_signals
+from pgp_bag.ros_cli import add_domain_argument, join_domain
 from pgp_bag.types import message_class
 from pgp_bag.writer import BagWriter
+from pgp_ros.spin import stop_event_on_signals
 
 
 @dataclass(frozen=True)

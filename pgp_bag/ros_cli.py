@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
-import threading
 from pathlib import Path
 
 from pgp_launch.environment import ros_environment
@@ -28,13 +26,3 @@ def join_domain(domain_id: int | None, log_dir: Path) -> None:
         log_dir.mkdir(parents=True, exist_ok=True)
 
 
-def stop_event_on_signals() -> threading.Event:
-    """An Event set by SIGINT or SIGTERM, so that loops end and files get closed."""
-    event = threading.Event()
-
-    def handler(signum: int, frame: object) -> None:
-        event.set()
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-    return event

@@ -14,10 +14,10 @@ from functools import cache
 
 import numpy as np
 import pybullet as p
-from scipy.spatial.transform import Rotation
 
 from pgp_world.config import CameraConfig
 from pgp_world.records import CameraImage, CameraIntrinsics
+from pgp_world.transforms import matrix_to_quaternion
 
 _FAR_BUFFER = 1e-6
 
@@ -52,8 +52,7 @@ def optical_rotation(camera: CameraConfig) -> np.ndarray:
 
 def optical_pose(camera: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
     """Position and xyzw quaternion of the optical frame in the world."""
-    rotation = Rotation.from_matrix(optical_rotation(camera))
-    return np.array(camera.eye, dtype=float), rotation.as_quat()
+    return np.array(camera.eye, dtype=float), matrix_to_quaternion(optical_rotation(camera))
 
 
 def linear_depth(buffer: np.ndarray, near: float, far: float) -> np.ndarray:

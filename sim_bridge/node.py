@@ -18,7 +18,6 @@ from pgp_interfaces.msg import GroundTruth
 from pgp_interfaces.srv import ResetScene, SetSuction
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -26,6 +25,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from pgp_ros.images import camera_info, numpy_to_image
 from pgp_ros.params import declare_config
+from pgp_ros.spin import run_node
 from pgp_ros.time import to_duration, to_time
 from pgp_ros.validation import JointLimits, MessageRejected, trajectory_plan
 from pgp_ros.world_msgs import ground_truth_msg
@@ -217,24 +217,8 @@ class SimBridgeNode(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SimBridgeNode()
-    except ValueError as err:
-        print(f"sim_bridge: bad parameters: {err}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+def main() -> int:
+    return run_node(SimBridgeNode)
 
 
 if __name__ == "__main__":

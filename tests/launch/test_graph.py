@@ -122,6 +122,10 @@ def test_sigint_leaves_no_process_and_no_shared_memory(tmp_path: Path) -> None:
         assert any("pgp_bag.recorder" in c for c in commands)
         segments = segments_used_by([launcher.pid, *(c.pid for c in children)])
         assert segments, "Fast DDS should use shared memory with the project's profile"
+        logs = tmp_path / "logs"
+        wait_for(lambda: any("recording /clock" in p.read_text()
+                             for p in logs.glob("*/bag_recorder.log")),
+                 10.0, "the recorder to subscribe to /clock")  # its discovery is periodic
 
         launcher.send_signal(signal.SIGINT)
         assert launcher.wait(timeout=20) == 0

@@ -1,0 +1,58 @@
+"""Running a node process: spin until SIGINT/SIGTERM, then shut down in order.
+
+rclpy's own signal handler shuts the context down at once, while timers and worker
+threads may still publish (an RCLError at exit). Here a signal only sets an event; the
+spin loop ends, the node's destroy_node() stops its threads, then the context goes.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+
+def stop_event_on_signals() -> threading.Event:
+    """An Event set by SIGINT or SIGTERM, so that loops end and files get closed."""
+    event = threading.Event()
+
+    def handler(signum: int, frame: object) -> None:
+        event.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return event
+
+
+def run_node(make_node: Callable[[], Node], num_threads: int = 4,
+             args: list[str] | None = None) -> int:
+    """Build the node, spin it on a multi-threaded executor until a signal, clean up.
+
+    Returns the process exit code: 0 after a signal, 2 when the node rejected its
+    parameters (a ValueError from its config), with the reason on stderr.
+    """
+    stop = stop_event_on_signals()
+    rclpy.init(args=sys.argv if args is None else args,
+               signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = make_node()
+    except ValueError as err:
+        print(f"bad parameters: {err}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = MultiThreadedExecutor(num_threads=num_threads)
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown(timeout_sec=2.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
