@@ -79,3 +79,4 @@ def trajectory_plan(msg: JointTrajectory, limits: JointLimits) -> JointTrajector
             result.INVALID_TIMING, "time_from_start must be positive and strictly increasing"
         )
     return JointTrajectoryPlan(times=times, positions=positions)
+

@@ -18,6 +18,7 @@ from pgp_planner.pomcpow.hooks import (
     Rollout,
     RolloutEvaluator,
 )
+from pgp_planner.pomcpow.interrupt import SimulationInterrupted, checkpoint
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.search import POMCPOW, RootChild, SearchResult, SimulationRecord
@@ -47,5 +48,7 @@ __all__ = [
     "SearchResult",
     "SearchStoppedError",
     "SearchTree",
+    "SimulationInterrupted",
     "SimulationRecord",
+    "checkpoint",
 ]

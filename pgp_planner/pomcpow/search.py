@@ -32,6 +32,7 @@ from pgp_planner.pomcpow.hooks import (
     Rollout,
     RolloutEvaluator,
 )
+from pgp_planner.pomcpow.interrupt import SimulationInterrupted, interruptible
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import ROOT, SearchTree
@@ -104,12 +105,15 @@ class POMCPOW:
                seed: int | None = None, max_depth: int | None = None,
                num_simulations: int | None = None,
                should_stop: Callable[[], bool] | None = None,
-               deadline: float | None = None, record: bool = False) -> SearchResult:
+               deadline: float | None = None, record: bool = False,
+               on_progress: Callable[[SearchTree, int], None] | None = None) -> SearchResult:
         """Plan one action from belief.
 
         deadline is an absolute time.monotonic() value (default: options.deadline_s from
         now); should_stop and the deadline are checked every options.check_every
-        simulations. record keeps every simulation as a SimulationRecord.
+        simulations, and on_progress(tree, simulations done) is called there too (an
+        action server publishes feedback from it). record keeps every simulation as a
+        SimulationRecord.
         """
         opts = self.options
         budget = opts.num_simulations if num_simulations is None else num_simulations
@@ -126,26 +130,40 @@ class POMCPOW:
         tree = SearchTree(history)
         records: list[SimulationRecord] | None = [] if record else None
         done, next_check, stop_reason = 0, 0, "budget"
-        while done < budget:
-            if done >= next_check:
-                next_check = done + opts.check_every
-                if should_stop is not None and should_stop():
-                    stop_reason = "canceled"
-                elif deadline is not None and time.monotonic() >= deadline:
-                    stop_reason = "deadline"
-                if stop_reason != "budget":
+
+        def must_stop() -> bool:
+            return (should_stop is not None and should_stop()) or (
+                deadline is not None and time.monotonic() >= deadline)
+
+        with interruptible(must_stop):
+            while done < budget:
+                if done >= next_check:
+                    next_check = done + opts.check_every
+                    if on_progress is not None and done:
+                        on_progress(tree, done)
+                    if should_stop is not None and should_stop():
+                        stop_reason = "canceled"
+                    elif deadline is not None and time.monotonic() >= deadline:
+                        stop_reason = "deadline"
+                    if stop_reason != "budget":
+                        break
+                wave: list[_Pending] = []
+                try:
+                    for _ in range(min(opts.wave_size, budget - done)):
+                        wave.append(self._descend(tree, roots[rng.cumulative_index(cumulative)],
+                                                  depth_limit, rng, record))
+                    self._evaluate(tree, wave, rng)
+                except SimulationInterrupted:
+                    for pending in wave:
+                        self._take_back(tree, pending.path)
+                    stop_reason = ("canceled" if should_stop is not None and should_stop()
+                                   else "deadline")
                     break
-            wave = [
-                self._descend(tree, roots[rng.cumulative_index(cumulative)],
-                              depth_limit, rng, record)
-                for _ in range(min(opts.wave_size, budget - done))
-            ]
-            self._evaluate(tree, wave, rng)
-            for pending in wave:
-                self._backup(tree, pending)
-                if records is not None:
-                    records.append(_record(pending))
-            done += len(wave)
+                for pending in wave:
+                    self._backup(tree, pending)
+                    if records is not None:
+                        records.append(_record(pending))
+                done += len(wave)
         if done == 0:
             raise SearchStoppedError(stop_reason)
         return self._result(tree, done, time.monotonic() - start, stop_reason, records)
@@ -164,10 +182,19 @@ class POMCPOW:
     def _descend(self, tree: SearchTree, state: State, depth_limit: int, rng: FastRng,
                  record: bool) -> _Pending:
         """Walk down from the root until a new observation node, a terminal state, the
-        depth limit or a node with no feasible action."""
+        depth limit or a node with no feasible action; an interrupted walk leaves no trace."""
+        path: list[tuple[int, int, int, float]] = []
+        try:
+            return self._walk(tree, state, depth_limit, rng, record, path)
+        except SimulationInterrupted:
+            self._take_back(tree, path)
+            raise
+
+    def _walk(self, tree: SearchTree, state: State, depth_limit: int, rng: FastRng,
+              record: bool, path: list[tuple[int, int, int, float]]) -> _Pending:
+        """The descent itself; appends each completed edge to path."""
         domain, opts = self.domain, self.options
         k_o, alpha_o, loss = opts.k_observation, opts.alpha_observation, opts.virtual_loss
-        path: list[tuple[int, int, int, float]] = []
         h, depth = ROOT, 0
         while depth < depth_limit:
             ha = self._select_action(tree, h, state, rng)
@@ -241,6 +268,13 @@ class POMCPOW:
             p.value = float(values[i])
             if result.rollouts is not None:
                 p.rollout = result.rollouts[i]
+
+    def _take_back(self, tree: SearchTree, path: list[tuple[int, int, int, float]]) -> None:
+        """Undo the provisional visits of an unfinished simulation."""
+        for h, ha, _, _ in path:
+            tree.b_visits[h] -= 1
+            tree.a_visits[ha] -= 1
+            tree.a_value_sum[ha] += self.options.virtual_loss
 
     def _backup(self, tree: SearchTree, pending: _Pending) -> None:
         """Replace the provisional returns on the path by the real discounted return."""

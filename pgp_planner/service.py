@@ -1,0 +1,96 @@
+"""Planning as a service: one validated request in, one search result out.
+
+The Plan action server is a thin layer over this; everything that decides *how* to plan
+(which guidance a method means, the search options, the horizon left) lives here and is
+tested without ROS.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.plan_request import (
+    METHODS,
+    ModelUnavailableError,
+    PlanRequest,
+    UnknownMethodError,
+)
+from pgp_planner.pomcpow import POMCPOW, ROOT, SearchResult, SearchTree
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of the planning service (the planner node's parameters)."""
+
+    scenario: str = "known_classes"
+    """Which fetching domain the generative model simulates."""
+    check_every: int = 1
+    """Simulations between checks of cancel and deadline (fetch simulations are slow,
+    so every one: cancel then answers within one simulation)."""
+    max_simulations: int = 100_000
+    """Largest budget a goal may ask for."""
+    model_pgp: str = ""
+    """Checkpoint folders of the learned guidance per method ("" = not available)."""
+    model_sf_pgp: str = ""
+    model_igp: str = ""
+
+    def __post_init__(self) -> None:
+        if self.check_every < 1 or self.max_simulations < 1:
+            raise ValueError("check_every and max_simulations must be >= 1")
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What feedback reports mid-search."""
+
+    simulations: int
+    best_action: object | None
+    best_value: float
+
+
+def progress_of(tree: SearchTree, simulations: int) -> Progress:
+    """The best visited root child so far."""
+    best, best_q = None, -math.inf
+    for child in tree.b_children[ROOT]:
+        if tree.a_visits[child] > 0 and tree.q(child) > best_q:
+            best, best_q = tree.a_action[child], tree.q(child)
+    return Progress(simulations, best, best_q if best is not None else 0.0)
+
+
+class FetchPlanner:
+    """Plans fetching actions; owns the domain (its own PyBullet client), so one at a time."""
+
+    def __init__(self, config: PlannerConfig, fetch_config: FetchConfig | None = None) -> None:
+        self.config = config
+        self.domain = FetchDomain(fetch_config, scenario=config.scenario)
+
+    def check(self, request: PlanRequest) -> None:
+        """Raise the typed error a request would meet, before it waits for its turn."""
+        if request.method not in METHODS:
+            raise UnknownMethodError(
+                f"unknown method {request.method!r}; known: {', '.join(METHODS)}")
+        if request.method != "unguided" and not getattr(self.config, f"model_{request.method}"):
+            raise ModelUnavailableError(
+                f"no network loaded for {request.method!r} (parameter model_{request.method}); "
+                "use 'unguided' or start the planner with a checkpoint")
+
+    def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,
+             on_progress: Callable[[Progress], None] | None = None) -> SearchResult:
+        """Search from the request's belief; raises the core's typed errors."""
+        self.check(request)
+        fetch = self.domain.config
+        remaining = max(1, fetch.horizon - len(request.history))
+        options = fetch.search_options(
+            num_simulations=request.num_simulations, seed=request.seed,
+            check_every=self.config.check_every, max_depth=remaining)
+        deadline = None if request.deadline_s is None else time.monotonic() + request.deadline_s
+        report = None if on_progress is None else (
+            lambda tree, done: on_progress(progress_of(tree, done)))
+        return POMCPOW(self.domain, options).search(
+            request.belief, request.history, should_stop=should_stop, deadline=deadline,
+            on_progress=report)

@@ -1,0 +1,72 @@
+"""pgp_interfaces messages <-> the fetching domain's types (pgp_planner.domains.fetch)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import Point, Vector3
+from pgp_interfaces.msg import ManipulationAction, Observation
+
+from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction, FetchObservation
+from pgp_ros.images import image_to_numpy, numpy_to_image
+from pgp_ros.time import to_time
+
+
+def yaw_of(orientation) -> float:
+    """Yaw about world z of a geometry_msgs Quaternion (objects stand upright)."""
+    x, y, z, w = orientation.x, orientation.y, orientation.z, orientation.w
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _vector(v) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], dtype=float)
+
+
+def action_to_msg(action: FetchAction) -> ManipulationAction:
+    msg = ManipulationAction()
+    msg.type = ManipulationAction.PICK if action.kind == PICK else ManipulationAction.PLACE
+    msg.object_index = int(action.object_index)
+    x, y, z = (float(v) for v in action.contact_point)
+    msg.contact_point = Point(x=x, y=y, z=z)
+    nx, ny, nz = (float(v) for v in action.contact_normal)
+    msg.contact_normal = Vector3(x=nx, y=ny, z=nz)
+    px, py, pz = (float(v) for v in action.place_position)
+    msg.place_position = Point(x=px, y=py, z=pz)
+    msg.place_dyaw = float(action.place_dyaw)
+    msg.joint_goal = [float(q) for q in action.joint_goal]
+    return msg
+
+
+def action_from_msg(msg: ManipulationAction) -> FetchAction:
+    """An executed action as the planner's history holds it (its token; no motion path)."""
+    joint_goal = np.asarray(msg.joint_goal, dtype=float)
+    return FetchAction(
+        kind=PICK if msg.type == ManipulationAction.PICK else PLACE,
+        object_index=int(msg.object_index),
+        contact_point=_vector(msg.contact_point),
+        contact_normal=_vector(msg.contact_normal),
+        place_position=_vector(msg.place_position),
+        place_dyaw=float(msg.place_dyaw),
+        joint_goal=joint_goal if joint_goal.size else np.zeros(6),
+        path=np.zeros((0, 6)),
+    )
+
+
+def observation_from_msg(msg: Observation) -> FetchObservation:
+    """The planner observation (64x64 object-only RGB-D + grasp bit) from its message."""
+    return FetchObservation(
+        rgb=image_to_numpy(msg.rgb).copy(),
+        depth=np.nan_to_num(image_to_numpy(msg.depth), nan=0.0).astype(np.float32),
+        grasp_contact=bool(msg.grasp_contact),
+    )
+
+
+def observation_to_msg(observation: FetchObservation, stamp_s: float = 0.0,
+                       frame_id: str = "camera_color_optical_frame") -> Observation:
+    stamp = to_time(stamp_s)
+    return Observation(
+        rgb=numpy_to_image(observation.rgb, "rgb8", stamp, frame_id),
+        depth=numpy_to_image(observation.depth, "32FC1", stamp, frame_id),
+        grasp_contact=bool(observation.grasp_contact),
+    )
