@@ -163,6 +163,30 @@ class World:
         for index, body in enumerate(self._bodies):
             self._lookup[body + 1] = index
 
+    def load_scene(self, objects: tuple[SceneObject, ...]) -> None:
+        """Replace the scene's objects by parked bodies of the given ones, without sampling
+        poses: generative models pose them from a belief particle with set_object_pose."""
+        self._release()
+        for state_id in list(self._snapshots):
+            self.remove_state(state_id)
+        for body in self._bodies:
+            p.removeBody(body, physicsClientId=self.client)
+        self._objects = tuple(objects)
+        self._bodies = tuple(
+            create_body(
+                self.client, self._shapes, scene_object, self.config.object_friction,
+                (0.0, 0.0, 5.0 + i),
+            )
+            for i, scene_object in enumerate(self._objects)
+        )
+        self._update_lookup()
+        self.scenario, self.seed, self.sim_time = None, None, 0.0
+
+    @property
+    def objects(self) -> tuple[SceneObject, ...]:
+        """The scene objects, by object index."""
+        return self._objects
+
     def set_object_pose(self, index: int, position: np.ndarray, orientation: np.ndarray) -> None:
         """Teleport object `index` to a pose, at rest (for tests and generative models)."""
         pose = (np.asarray(position, dtype=float), np.asarray(orientation, dtype=float))
@@ -323,6 +347,23 @@ class World:
         )
         self._attach(_Grip(index, relative))
         return SuctionResult(True, True, True, "")
+
+    def hold(self, index: int) -> None:
+        """Attach object `index` where it is now, contact or not: restores a held object
+        from a generative model's state (suction_on is the physical command)."""
+        self._release()
+        position, orientation = p.getBasePositionAndOrientation(
+            self._bodies[index], physicsClientId=self.client
+        )
+        relative = invert(self._tool_inertial_frame()) @ pose_to_matrix(
+            np.array(position), np.array(orientation)
+        )
+        self._attach(_Grip(index, relative))
+
+    @property
+    def held_body(self) -> int | None:
+        """PyBullet body id of the held object, None when holding nothing."""
+        return None if self._grip is None else self._bodies[self._grip.index]
 
     def suction_off(self) -> SuctionResult:
         """Release whatever the cup holds (a no-op success when holding nothing)."""

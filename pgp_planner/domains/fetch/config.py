@@ -1,0 +1,95 @@
+"""Every knob of the fetching POMDP in one record; defaults follow SPEC section 4."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_world.config import CameraConfig
+from pgp_world.motion import MotionConfig
+
+
+@dataclass(frozen=True)
+class FetchConfig:
+    """Transition, sampling, observation and search constants of the fetching domain."""
+
+    # --- transition ---
+    execution: str = "kinematic"
+    """"kinematic": joints are set along the path, one physics step per waypoint, objects
+    react to the arm's contacts; "dynamic": position control tracks the path (the
+    reference's way), followed by a fixed settle of max_settle_steps."""
+    follow_step: float = 0.02
+    """Largest joint change (rad) between two waypoints the arm is set to or commanded."""
+    dynamic_steps_per_waypoint: int = 4
+    """Physics steps per waypoint in dynamic execution."""
+    min_settle_steps: int = 20
+    """Physics steps after a kinematic motion before the rest test starts."""
+    max_settle_steps: int = 240
+    """Most settle steps (kinematic: stop earlier once at rest; dynamic: always all)."""
+    rest_speed: float = 0.01
+    """Objects count as at rest below this linear speed (m/s) ..."""
+    rest_spin: float = 0.2
+    """... and this angular speed (rad/s)."""
+    topple_angle: float = 0.5
+    """An object tilted more than this (rad) from upright is knocked over: a failure."""
+    # --- rewards and horizon ---
+    success_reward: float = 100.0
+    failure_reward: float = -100.0
+    step_reward: float = -1.0
+    horizon: int = 8
+    # --- PICK / PLACE sampling ---
+    cup_radius: float = 0.01
+    normal_cosine: float = 0.95
+    """Contact normals must have at least this cosine with +z."""
+    rim_points: int = 8
+    """Rays around the cup's rim that must all hit the object's top face."""
+    face_tolerance: float = 0.003
+    """Rim hits must lie within this height (m) of the contact point (a flat face)."""
+    approach_distance: float = 0.02
+    """Approach/retreat offset (m) behind the contact along the normal, above a release."""
+    place_drop: float = 0.005
+    """Release height (m) of the held object's bottom above the surface."""
+    pick_tries: int = 40
+    """Rejection-sampling draws per PICK before the sampler gives up."""
+    place_tries: int = 20
+    place_cabinet_probability: float = 0.8
+    place_cabinet_center: tuple[float, float] = (0.55, 0.0)
+    place_cabinet_half_extent: tuple[float, float] = (0.15, 0.25)
+    place_goal_half_extent: tuple[float, float] = (0.07, 0.07)
+    """PLACE samples in the goal stay this close to its centre (the goal is +-0.1)."""
+    place_yaw_range: float = 3.141592653589793
+    """dyaw ~ U(-range, range)."""
+    place_clearance: float = 0.005
+    """A released object must be this far (m) from every other object and wall."""
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    # --- observation ---
+    camera: CameraConfig = field(default_factory=lambda: CameraConfig(width=64, height=64))
+    cloud_points: int = 96
+    """Points kept (evenly strided) from an observation's object pixels for the Chamfer."""
+    label_scale: float = 1.0
+    """Distance (m) added between a target point and a non-target point: colours match."""
+    chamfer_sigma: float = 0.01
+    """Z(o | s') = exp(-chamfer^2 / (2 sigma^2)) times the grasp-bit agreement."""
+    empty_distance: float = 0.1
+    """Chamfer distance (m) when exactly one of the two clouds is empty."""
+    # --- initial belief ---
+    belief_tries: int = 200
+    """Target poses drawn per particle before the generator gives up."""
+    visible_pose_noise: tuple[float, float] = (0.002, 0.02)
+    """Std of the observed objects' position (m) and yaw (rad) across particles."""
+    # --- search (appendix C, unguided known classes) ---
+    k_action: float = 3.0
+    alpha_action: float = 0.15
+    k_observation: float = 3.0
+    alpha_observation: float = 0.15
+    exploration: float = 100.0
+
+    def search_options(self, num_simulations: int = 100, seed: int = 0,
+                       **overrides: object) -> POMCPOWOptions:
+        """POMCPOW options with this domain's widening, c and horizon."""
+        values = dict(num_simulations=num_simulations, k_action=self.k_action,
+                      alpha_action=self.alpha_action, k_observation=self.k_observation,
+                      alpha_observation=self.alpha_observation, exploration=self.exploration,
+                      max_depth=self.horizon, discount=1.0, seed=seed)
+        values.update(overrides)
+        return POMCPOWOptions(**values)  # type: ignore[arg-type]

@@ -1,0 +1,111 @@
+"""FetchDomain: the fetching POMDP as the POMCPOW core's Domain, on its own World.
+
+Every call poses the domain's private World (a PyBullet DIRECT client) from the given
+state, so states stay plain values and the search can branch anywhere. The transition is
+deterministic given (s, a); the search's randomness is in sampling actions and particles.
+Each generated state carries its rendered cloud, so Z(o | s, a, s') costs one Chamfer.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable, Sequence
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.observation import log_likelihood, render_observation
+from pgp_planner.domains.fetch.sampling import infeasible_action, sample_pick, sample_place
+from pgp_planner.domains.fetch.scene import SceneKey, ensure_scene, load_state
+from pgp_planner.domains.fetch.transition import applicable, execute, failed_state
+from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
+from pgp_planner.pomcpow.domain import ParticleBelief
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_world.config import WorldConfig
+from pgp_world.motion import MotionPlanner
+from pgp_world.world import World
+
+
+class FetchDomain:
+    """The fetching POMDP (pgp_planner.pomcpow.Domain) over a private PyBullet World."""
+
+    def __init__(self, config: FetchConfig | None = None,
+                 scenario: str = "known_classes") -> None:
+        self.config = config or FetchConfig()
+        self.scenario = scenario
+        self.world = World(WorldConfig(camera=self.config.camera))
+        self.planner = MotionPlanner(self.world, self.config.motion)
+        self._scene: SceneKey | None = None
+
+    def show(self, state: FetchState) -> None:
+        """Pose the private World as state (rebuilding its objects if the classes differ)."""
+        self._scene = ensure_scene(self.world, state, self._scene)
+        load_state(self.world, state)
+
+    def observe(self, state: FetchState) -> tuple[FetchState, FetchObservation]:
+        """The observation of state, and state with its cloud cached."""
+        self.show(state)
+        observation = render_observation(self.world, self.config)
+        return _with_cloud(state, observation), observation
+
+    # ----- Domain protocol -----
+    def belief_states(self, belief: ParticleBelief) -> Sequence[FetchState]:
+        """The particles themselves (FetchStates)."""
+        return list(belief.particles)
+
+    def step(self, state: FetchState, action: FetchAction,
+             rng: FastRng) -> tuple[FetchState, FetchObservation, float, bool]:
+        """Execute action from state in the World: (s', o, r, terminal)."""
+        self.show(state)
+        if applicable(state, action):
+            next_state = execute(self.world, state, action, self.config)
+        else:
+            next_state = failed_state(state)
+        observation = render_observation(self.world, self.config)
+        next_state = _with_cloud(next_state, observation)
+        return next_state, observation, self.reward(state, action, next_state), \
+            next_state.terminal
+
+    def reward(self, state: FetchState, action: FetchAction, next_state: FetchState) -> float:
+        """+100 success, -100 failure, -1 otherwise."""
+        c = self.config
+        if next_state.succeeded:
+            return c.success_reward
+        return c.failure_reward if next_state.failed else c.step_reward
+
+    def is_terminal(self, state: FetchState) -> bool:
+        return state.terminal
+
+    def is_success(self, state: FetchState) -> bool:
+        return state.succeeded
+
+    def observation_likelihood(self, observation: FetchObservation, state: FetchState,
+                               action: FetchAction, next_state: FetchState) -> float:
+        """Gaussian on the Chamfer distance of the clouds times the grasp-bit agreement."""
+        if next_state.cloud is None:
+            next_state, _ = self.observe(next_state)
+        return math.exp(log_likelihood(observation, next_state, self.config))
+
+    def observation_key(self, observation: FetchObservation) -> Hashable | None:
+        """Images are continuous: every generated observation is new."""
+        return None
+
+    def sample_action(self, state: FetchState, rng: FastRng) -> FetchAction | None:
+        """PICK when the cup is free, else PLACE of the held object; None if no sample
+        passes the tests."""
+        self.show(state)
+        if state.held < 0:
+            return sample_pick(self.world, self.planner, state, rng, self.config)
+        return sample_place(self.world, self.planner, state, rng, self.config)
+
+    def rollout_action(self, state: FetchState, rng: FastRng) -> FetchAction:
+        """The random sampler; the infeasible sentinel (a failure) when it finds nothing."""
+        action = self.sample_action(state, rng)
+        return infeasible_action() if action is None else action
+
+    def close(self) -> None:
+        """Disconnect the private World."""
+        self.world.close()
+
+
+def _with_cloud(state: FetchState, observation: FetchObservation) -> FetchState:
+    return FetchState(state.objects, state.held, state.joints, state.failed, state.succeeded,
+                      observation.cloud)

@@ -1,0 +1,121 @@
+"""Unguided fetching episodes: plan on the belief, act in a separate true World, filter.
+
+The true world is a World reset to (scenario, seed) that only this module's Environment
+touches; the planner sees its images (and, standing in for perception, which is another
+package's job, the poses of the objects visible at the start: never the hidden target).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pgp_planner.domains.fetch.belief import FetchFilter, initial_belief
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.domains.fetch.observation import render_observation
+from pgp_planner.domains.fetch.scene import state_from_world
+from pgp_planner.domains.fetch.transition import applicable, execute
+from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
+from pgp_planner.episode import SearchCallback, step_seed
+from pgp_planner.pomcpow.domain import History, ParticleBelief
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.pomcpow.search import POMCPOW, SearchResult
+from pgp_world.config import WorldConfig
+from pgp_world.world import World
+
+
+def plan_fetch(domain: FetchDomain, belief: ParticleBelief, history: History | None,
+               options: POMCPOWOptions, stop: Callable[[], bool] | None = None,
+               deadline: float | None = None, record: bool = False) -> SearchResult:
+    """One unguided POMCPOW planning call on the fetching domain."""
+    return POMCPOW(domain, options).search(belief, history, should_stop=stop,
+                                           deadline=deadline, record=record)
+
+
+class Environment:
+    """The true world of an episode: physics continue from action to action."""
+
+    def __init__(self, scenario: str, seed: int, config: FetchConfig) -> None:
+        self.config = config
+        self.world = World(WorldConfig(camera=config.camera))
+        self.world.reset(scenario, seed)
+        self.state = state_from_world(self.world)
+
+    def observe(self) -> FetchObservation:
+        return render_observation(self.world, self.config)
+
+    def act(self, action: FetchAction) -> tuple[FetchObservation, FetchState]:
+        """Execute action; an inapplicable one is a failure without motion."""
+        if applicable(self.state, action):
+            self.state = execute(self.world, self.state, action, self.config)
+        else:
+            self.state = FetchState(self.state.objects, self.state.held, self.state.joints,
+                                    failed=True)
+        return self.observe(), self.state
+
+    def close(self) -> None:
+        self.world.close()
+
+
+@dataclass
+class FetchEpisode:
+    """What happened: the executed history, rewards, outcome and timings."""
+
+    history: History
+    rewards: list[float]
+    success: bool
+    failed: bool
+    planning_times: list[float] = field(default_factory=list)
+    simulations: list[int] = field(default_factory=list)
+    reinvigorated: list[int] = field(default_factory=list)
+
+    @property
+    def steps(self) -> int:
+        return len(self.history.actions)
+
+
+def run_fetch_episode(seed: int, options: POMCPOWOptions, *, n_particles: int = 20,
+                      scenario: str = "known_classes", config: FetchConfig | None = None,
+                      record: bool = False,
+                      on_search: SearchCallback | None = None) -> FetchEpisode:
+    """One unguided episode on the scene (scenario, seed), fully determined by them."""
+    config = config or FetchConfig()
+    env = Environment(scenario, seed, config)
+    domain = FetchDomain(config, scenario)
+    rng = np.random.default_rng([seed, 1])
+    try:
+        visible = env.state.objects[1:]  # the target (object 0) is hidden at the start
+        belief = initial_belief(scenario, visible, n_particles, rng,
+                                joints=env.state.joints, domain=domain)
+        history = History([env.observe()], [])
+        planner = POMCPOW(domain, options)
+        episode = FetchEpisode(history, [], False, False)
+        belief_filter = FetchFilter(domain)
+        for t in range(config.horizon):
+            depth = min(options.max_depth, config.horizon - t)
+            start = time.monotonic()
+            result = planner.search(belief, history, seed=step_seed(seed, t),
+                                    max_depth=depth, record=record)
+            episode.planning_times.append(time.monotonic() - start)
+            episode.simulations.append(result.simulations)
+            if on_search is not None:
+                on_search(t, history, result)
+            before = env.state
+            observation, state = env.act(result.action)
+            history = history.extended([result.action], [observation])
+            episode.history = history
+            episode.rewards.append(domain.reward(before, result.action, state))
+            if state.terminal:
+                episode.success, episode.failed = state.succeeded, state.failed
+                break
+            update = belief_filter.update(belief, result.action, observation, rng)
+            belief = update.belief
+            episode.reinvigorated.append(update.reinvigorated)
+        return episode
+    finally:
+        env.close()
+        domain.close()

@@ -1,0 +1,162 @@
+"""Rejection samplers of PICK and PLACE from one belief particle (appendix D).
+
+PICK: an object, a point on its top face; rays down +z at the point and around the cup's
+rim must all hit that object's upward face (normal cosine >= 0.95, within face_tolerance
+of the point's height), i.e. the whole cup projects inside the face; then IK for the
+contact and the approach 2 cm above, a free descent, and an OMPL motion to the approach.
+PLACE: a centre in the cabinet (80%) or the goal (20%) and a yaw change; the released
+object must be clear of everything, then the same IK / descent / motion checks.
+Both assume the World shows the particle (scene.load_state) and leave its arm moved.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as p
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction, FetchState
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, SHELF_TOP
+from pgp_world.motion import MotionPlanner
+from pgp_world.transforms import invert, matrix_to_pose, pose_to_matrix, yaw_quaternion
+from pgp_world.world import World
+
+DOWN = np.array([1.0, 0.0, 0.0, 0.0])  # tip z axis along -z: the top grasp
+_RAY_HEIGHT = 0.15
+
+
+def _uniform(rng: FastRng, low: float, high: float) -> float:
+    return low + (high - low) * rng.random()
+
+
+def _seed(rng: FastRng) -> int:
+    return int(rng.random() * 2**31)
+
+
+def contact_on_top(world: World, index: int, xy: np.ndarray, top_z: float,
+                   config: FetchConfig) -> tuple[np.ndarray, np.ndarray] | None:
+    """(contact point, normal) at xy on object index if the cup fits its top face there."""
+    angles = np.arange(config.rim_points) * (2 * np.pi / config.rim_points)
+    offsets = config.cup_radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    points = np.vstack([xy, xy + offsets])
+    starts = np.column_stack([points, np.full(len(points), top_z + _RAY_HEIGHT)])
+    ends = np.column_stack([points, np.full(len(points), top_z - _RAY_HEIGHT)])
+    hits = p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=world.client)
+    body = world.object_ids[index]
+    if any(hit[0] != body for hit in hits):
+        return None
+    positions = np.array([hit[3] for hit in hits])
+    normals = np.array([hit[4] for hit in hits])
+    if np.any(normals[:, 2] < config.normal_cosine):
+        return None
+    if np.any(np.abs(positions[:, 2] - positions[0, 2]) > config.face_tolerance):
+        return None
+    return positions[0], normals[0] / np.linalg.norm(normals[0])
+
+
+def _approach_and_goal(world: World, planner: MotionPlanner, state: FetchState,
+                       tip: np.ndarray, orientation: np.ndarray, config: FetchConfig,
+                       allowed: tuple[int, ...], seed: int
+                       ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(path to the approach, goal joints) for a tip pose, with every check passed."""
+    goal = world.inverse_kinematics(tip, orientation, seed=state.joints)
+    if goal is None:
+        return None
+    approach_tip = tip + np.array([0.0, 0.0, config.approach_distance])
+    approach = world.inverse_kinematics(approach_tip, orientation, seed=goal)
+    if approach is None or np.max(np.abs(approach - goal)) > 0.5:
+        return None  # another IK branch: the "straight" descent would swing the arm
+    checker = planner.checker
+    if checker.path_collides(np.stack([approach, goal]), allowed):
+        return None
+    path = planner.plan(state.joints, approach, seed)
+    return None if path is None else (path, goal)
+
+
+def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
+                config: FetchConfig) -> FetchAction | None:
+    """A PICK passing every test, or None after config.pick_tries draws."""
+    candidates = [i for i in range(len(state.objects)) if i != state.held]
+    for _ in range(config.pick_tries):
+        index = candidates[rng.index(len(candidates))]
+        pose = state.objects[index]
+        local = np.array([_uniform(rng, -0.5, 0.5) * pose.size[0],
+                          _uniform(rng, -0.5, 0.5) * pose.size[1]])
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        xy = pose.position[:2] + np.array([c * local[0] - s * local[1],
+                                           s * local[0] + c * local[1]])
+        top_z = float(pose.position[2] + pose.size[2] / 2)
+        contact = contact_on_top(world, index, xy, top_z, config)
+        if contact is None:
+            continue
+        point, normal = contact
+        planned = _approach_and_goal(world, planner, state, point, DOWN, config, (index,),
+                                     _seed(rng))
+        if planned is None:
+            continue
+        path, goal = planned
+        return FetchAction(PICK, index, point, normal, np.zeros(3), 0.0, goal, path)
+    return None
+
+
+def held_tip_offset(world: World, state: FetchState) -> np.ndarray:
+    """The held object's pose in the tip frame (4x4), from the state's joints and pose."""
+    held = state.objects[state.held]
+    tip = pose_to_matrix(*world.tool_pose(state.joints))
+    return invert(tip) @ pose_to_matrix(held.position, yaw_quaternion(held.yaw))
+
+
+def _clear(world: World, index: int, config: FetchConfig) -> bool:
+    """Whether object index is clear of every other object and fixture."""
+    body, client = world.object_ids[index], world.client
+    others = [b for i, b in enumerate(world.object_ids) if i != index]
+    fixtures = world.fixtures
+    statics = [*fixtures.shelves.values(), *fixtures.walls.values(), fixtures.goal]
+    return not any(
+        p.getClosestPoints(body, other, config.place_clearance, physicsClientId=client)
+        for other in [*others, *statics]
+    )
+
+
+def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
+                 config: FetchConfig) -> FetchAction | None:
+    """A PLACE of the held object passing every test, or None after config.place_tries."""
+    held = state.objects[state.held]
+    offset = invert(held_tip_offset(world, state))
+    for _ in range(config.place_tries):
+        if rng.random() < config.place_cabinet_probability:
+            center, half, surface = (config.place_cabinet_center,
+                                     config.place_cabinet_half_extent, SHELF_TOP)
+        else:
+            center, half, surface = GOAL_CENTER, config.place_goal_half_extent, GOAL_TOP
+        x = center[0] + _uniform(rng, -1.0, 1.0) * half[0]
+        y = center[1] + _uniform(rng, -1.0, 1.0) * half[1]
+        dyaw = _uniform(rng, -1.0, 1.0) * config.place_yaw_range
+        z = surface + float(held.size[2]) / 2 + config.place_drop
+        position = np.array([x, y, z])
+        released = pose_to_matrix(position, yaw_quaternion(held.yaw + dyaw))
+        tip, orientation = matrix_to_pose(released @ offset)
+        world.suction_off()
+        world.set_object_pose(state.held, position, yaw_quaternion(held.yaw + dyaw))
+        clear = _clear(world, state.held, config)
+        world.set_object_pose(state.held, held.position, yaw_quaternion(held.yaw))
+        world.set_joint_positions(state.joints)
+        world.hold(state.held)
+        if not clear:
+            continue
+        planned = _approach_and_goal(world, planner, state, tip, orientation, config, (),
+                                     _seed(rng))
+        if planned is None:
+            continue
+        path, goal = planned
+        return FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), position, dyaw, goal, path)
+    return None
+
+
+def infeasible_action() -> FetchAction:
+    """The sentinel a rollout takes when no action can be sampled: stepping it fails."""
+    zeros = np.zeros(3)
+    return FetchAction(PICK, -1, zeros, zeros, zeros, 0.0, np.zeros(6), np.zeros((0, 6)))

@@ -1,0 +1,103 @@
+"""Executing a PICK or PLACE in a World and judging the outcome (SPEC section 4).
+
+Kinematic execution sets the joints along the densified path with one physics step per
+waypoint, so objects the arm sweeps through are pushed, knocked or dropped by the contact
+solver, then settles only until everything is at rest; dynamic execution tracks the path
+with position control and waits a fixed max_settle_steps, as the reference does
+(scripts/benchmark_fetch.py measures both). Outcome: failure when an object fell below
+the world's fallen height or toppled, a non-target rests on the goal, or the action was
+infeasible in this state; success when the unheld target rests on the goal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.scene import object_pose, object_speeds
+from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction, FetchState
+from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP
+from pgp_world.motion import densify
+from pgp_world.world import World
+
+_SETTLE_CHECK_EVERY = 10
+
+
+def failed_state(state: FetchState) -> FetchState:
+    """state marked as an (infeasible-action) failure."""
+    return FetchState(state.objects, state.held, state.joints, failed=True)
+
+
+def applicable(state: FetchState, action: FetchAction) -> bool:
+    """Whether the action can start here: PICK needs a free cup, PLACE a held object."""
+    if not action.feasible:
+        return False
+    if action.kind == PICK:
+        return state.held < 0 and 0 <= action.object_index < len(state.objects)
+    return action.kind == PLACE and state.held >= 0
+
+
+def _move(world: World, path: np.ndarray, config: FetchConfig) -> None:
+    dense = densify(path, config.follow_step)
+    for q in dense[1:]:
+        if config.execution == "kinematic":
+            world.set_joint_positions(q)
+            world.step(1)
+        else:
+            world.command_joint_positions(q)
+            world.step(config.dynamic_steps_per_waypoint)
+
+
+def _settle(world: World, config: FetchConfig) -> None:
+    if config.execution != "kinematic":
+        world.step(config.max_settle_steps)
+        return
+    world.step(config.min_settle_steps)
+    done = config.min_settle_steps
+    while done < config.max_settle_steps:
+        linear, angular = object_speeds(world)
+        if linear < config.rest_speed and angular < config.rest_spin:
+            return
+        world.step(_SETTLE_CHECK_EVERY)
+        done += _SETTLE_CHECK_EVERY
+
+
+def execute(world: World, state: FetchState, action: FetchAction,
+            config: FetchConfig) -> FetchState:
+    """Run an applicable action on world (which shows `state`); the resulting state."""
+    path = np.asarray(action.path)
+    if np.max(np.abs(path[0] - state.joints)) > 1e-6:
+        path = np.vstack([state.joints, path])
+    _move(world, path, config)
+    _move(world, np.stack([path[-1], action.joint_goal]), config)
+    if action.kind == PICK:
+        world.suction_on()
+    else:
+        world.suction_off()
+    _move(world, np.stack([action.joint_goal, path[-1]]), config)
+    _settle(world, config)
+    return read_state(world, state, config)
+
+
+def read_state(world: World, template: FetchState, config: FetchConfig) -> FetchState:
+    """The world's current state (classes from template) with its terminal flags."""
+    grasp = world.ground_truth().held_object
+    objects, failed = [], False
+    world_config = world.config
+    for i, o in enumerate(template.objects):
+        pose, tilt = object_pose(world, i, o)
+        objects.append(pose)
+        fallen = pose.position[2] < world_config.fallen_height
+        failed = failed or fallen or (tilt > config.topple_angle and i != grasp)
+    resting = [
+        i for i, o in enumerate(objects)
+        if i != grasp and _on_goal(o.position, float(o.size[2]), world_config.goal_tolerance)
+    ]
+    failed = failed or any(not objects[i].is_target for i in resting)
+    succeeded = not failed and any(objects[i].is_target for i in resting)
+    return FetchState(tuple(objects), grasp, world.joint_positions(), failed, succeeded)
+
+
+def _on_goal(position: np.ndarray, height: float, tolerance: float) -> bool:
+    inside = all(abs(position[k] - GOAL_CENTER[k]) <= tolerance for k in range(2))
+    return inside and GOAL_TOP < position[2] < GOAL_TOP + height / 2 + 0.01

@@ -1,0 +1,122 @@
+"""The fetching POMDP's value types: states, actions and observations.
+
+They are frozen dataclasses compared by identity (they hold numpy arrays). Actions and
+observations convert to flat float vectors through numpy's __array__ protocol, which is
+what the planner core's tree-data export and the networks read:
+- an action is the 8-D token [kind, x, y, z, nx, ny, nz, dyaw]: kind 0 PICK / 1 PLACE,
+  (x, y, z) the contact point (PICK) or the object's new centre (PLACE), n the contact
+  normal (PICK; zeros for PLACE), dyaw the PLACE yaw change (0 for PICK);
+- an observation is the 64x64 RGB-D image channels-last, flattened (r, g, b in [0, 1],
+  depth in metres, 0 off objects) followed by the grasp-contact bit: 64*64*4 + 1 values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PICK, PLACE = "PICK", "PLACE"
+ACTION_TOKEN_SIZE = 8
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectPose:
+    """One object of a state: its class, role and upright pose (yaw only, as sampled)."""
+
+    class_name: str
+    is_target: bool
+    position: np.ndarray
+    """(3,) centre of the bounding box in the world frame (m)."""
+    yaw: float
+    size: np.ndarray
+    """(3,) bounding-box extents (m); with class_name it identifies the class."""
+
+
+@dataclass(frozen=True, eq=False)
+class FetchState:
+    """Arm joints, object poses and the held object; failed/succeeded mark terminal states."""
+
+    objects: tuple[ObjectPose, ...]
+    held: int
+    """Index of the object on the suction cup, -1 for none."""
+    joints: np.ndarray
+    """(6,) arm joint positions (rad)."""
+    failed: bool = False
+    succeeded: bool = False
+    cloud: np.ndarray | None = field(default=None, repr=False)
+    """(m, 4) downsampled object point cloud the camera sees in this state (x, y, z, target
+    label), cached when the state is rendered; None until then."""
+
+    @property
+    def terminal(self) -> bool:
+        return self.failed or self.succeeded
+
+
+@dataclass(frozen=True, eq=False)
+class FetchAction:
+    """PICK(object, contact) or PLACE(position, dyaw), with its planned joint motion.
+
+    Execution: follow `path` (collision-free, from the current joints to the approach
+    configuration 2 cm behind the contact / above the release pose), move straight to
+    `joint_goal` (cup at the contact point / object at its release pose), switch suction
+    on (PICK) or off (PLACE), and retreat to path[-1].
+    """
+
+    kind: str
+    object_index: int
+    """Object to pick (-1 for PLACE, and for the infeasible sentinel)."""
+    contact_point: np.ndarray
+    contact_normal: np.ndarray
+    place_position: np.ndarray
+    """(3,) new centre of the held object (PLACE; zeros for PICK)."""
+    place_dyaw: float
+    joint_goal: np.ndarray
+    """(6,) joints with the cup at the contact (PICK) or the object at release (PLACE)."""
+    path: np.ndarray
+    """(K, 6) joint waypoints of the planned motion; empty (0, 6) for none."""
+
+    @property
+    def feasible(self) -> bool:
+        """False for the sentinel a rollout takes when no action can be sampled."""
+        return len(self.path) > 0
+
+    def __array__(self, dtype: np.dtype | None = None, copy: bool | None = None) -> np.ndarray:
+        return np.asarray(action_token(self), dtype=dtype)
+
+
+@dataclass(frozen=True, eq=False)
+class FetchObservation:
+    """The planner's observation: object-only RGB-D and the grasp-contact bit."""
+
+    rgb: np.ndarray
+    """(64, 64, 3) uint8, black off objects."""
+    depth: np.ndarray
+    """(64, 64) float32 z-depth in metres, 0 off objects."""
+    grasp_contact: bool
+    cloud: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
+    """(m, 4) downsampled object points (world x, y, z, target label) for the likelihood."""
+
+    def __array__(self, dtype: np.dtype | None = None, copy: bool | None = None) -> np.ndarray:
+        return np.asarray(observation_vector(self), dtype=dtype)
+
+
+def action_token(action: FetchAction) -> np.ndarray:
+    """The 8-D token of an action (see the module docstring)."""
+    if action.kind == PICK:
+        return np.array([0.0, *action.contact_point, *action.contact_normal, 0.0])
+    return np.array([1.0, *action.place_position, 0.0, 0.0, 0.0, action.place_dyaw])
+
+
+def observation_vector(observation: FetchObservation) -> np.ndarray:
+    """The flat vector of an observation (see the module docstring)."""
+    image = np.concatenate(
+        [observation.rgb.astype(np.float32) / 255.0, observation.depth[..., None]], axis=-1
+    )
+    return np.append(image.ravel(), np.float32(observation.grasp_contact))
+
+
+def image_from_vector(vector: np.ndarray, size: int = 64) -> tuple[np.ndarray, bool]:
+    """(size, size, 4) RGB-D image and grasp bit back from observation_vector's layout."""
+    vector = np.asarray(vector)
+    return vector[:-1].reshape(size, size, 4), bool(vector[-1] > 0.5)
