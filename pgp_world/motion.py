@@ -63,7 +63,7 @@ class CollisionChecker:
         """Whether the arm at q (carrying what it holds) penetrates anything; contacts of
         the cup and tool links with objects in `allowed` (object indices) are ignored."""
         world, client = self.world, self.world.client
-        world.set_joint_positions(q)
+        world.pose_arm(q)
         p.performCollisionDetection(physicsClientId=client)
         allowed_bodies = {world.object_ids[i] for i in allowed}
         limit = self.config.penetration

@@ -91,6 +91,7 @@ class World:
         self._objects: tuple[SceneObject, ...] = ()
         self._bodies: tuple[int, ...] = ()
         self._grip: _Grip | None = None
+        self._grip_pose: tuple[tuple[float, ...], tuple[float, ...]] = ((0.0,) * 3, (0.0,) * 4)
         self._constraint: int | None = None
         self._targets = self.rest_positions.copy()
         self._snapshots: dict[int, _Snapshot] = {}
@@ -249,6 +250,23 @@ class World:
             position, orientation = matrix_to_pose(tool @ self._grip.relative)
             self.set_object_pose(self._grip.index, position, orientation)
 
+    def pose_arm(self, q: np.ndarray) -> None:
+        """Teleport the arm (and a held object) without touching the motor targets: the
+        cheap configuration change of collision checking (unchecked input)."""
+        p.resetJointStatesMultiDof(
+            self.robot, self._joints, [[float(v)] for v in q], physicsClientId=self.client
+        )
+        if self._grip is not None:
+            tool = p.getLinkState(self.robot, _TOOL_LINK, computeForwardKinematics=True,
+                                  physicsClientId=self.client)
+            position, orientation = p.multiplyTransforms(
+                tool[0], tool[1], *self._grip_pose, physicsClientId=self.client
+            )
+            p.resetBasePositionAndOrientation(
+                self._bodies[self._grip.index], position, orientation,
+                physicsClientId=self.client,
+            )
+
     def command_joint_positions(self, q: np.ndarray) -> None:
         """Position-control targets that the following steps track."""
         self._targets = self._checked(q)
@@ -391,6 +409,7 @@ class World:
             self._constraint, maxForce=self.config.suction_max_force, physicsClientId=self.client
         )
         self._grip = grip
+        self._grip_pose = tuple(tuple(float(v) for v in x) for x in matrix_to_pose(grip.relative))
 
     def _release(self) -> None:
         if self._constraint is not None:

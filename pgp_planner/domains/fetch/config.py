@@ -45,8 +45,11 @@ class FetchConfig:
     """Rays around the cup's rim that must all hit the object's top face."""
     face_tolerance: float = 0.003
     """Rim hits must lie within this height (m) of the contact point (a flat face)."""
-    approach_distance: float = 0.02
-    """Approach/retreat offset (m) behind the contact along the normal, above a release."""
+    approach_distance: float = 0.1
+    """Height (m) above the contact / release pose from which the tip descends straight
+    down and to which it lifts back: clear of the other objects' tops, so the motions
+    between actions are mostly straight joint moves (the reference's 2 cm approach is the
+    last part of this descent)."""
     place_drop: float = 0.005
     """Release height (m) of the held object's bottom above the surface."""
     pick_tries: int = 40

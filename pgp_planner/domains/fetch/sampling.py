@@ -3,7 +3,8 @@
 PICK: an object, a point on its top face; rays down +z at the point and around the cup's
 rim must all hit that object's upward face (normal cosine >= 0.95, within face_tolerance
 of the point's height), i.e. the whole cup projects inside the face; then IK for the
-contact and the approach 2 cm above, a free descent, and an OMPL motion to the approach.
+contact and the approach above it (same branch), a free descent and lift, and an OMPL
+motion to the approach.
 PLACE: a centre in the cabinet (80%) or the goal (20%) and a yaw change; the released
 object must be clear of everything, then the same IK / descent / motion checks.
 Both assume the World shows the particle (scene.load_state) and leave its arm moved.
@@ -26,6 +27,7 @@ from pgp_world.world import World
 
 DOWN = np.array([1.0, 0.0, 0.0, 0.0])  # tip z axis along -z: the top grasp
 _RAY_HEIGHT = 0.15
+_BRANCH_JUMP = 0.5  # rad: a larger joint change between nearby tip poses means a new branch
 
 
 def _uniform(rng: FastRng, low: float, high: float) -> float:
@@ -57,23 +59,63 @@ def contact_on_top(world: World, index: int, xy: np.ndarray, top_z: float,
     return positions[0], normals[0] / np.linalg.norm(normals[0])
 
 
-def _approach_and_goal(world: World, planner: MotionPlanner, state: FetchState,
-                       tip: np.ndarray, orientation: np.ndarray, config: FetchConfig,
-                       allowed: tuple[int, ...], seed: int
-                       ) -> tuple[np.ndarray, np.ndarray] | None:
-    """(path to the approach, goal joints) for a tip pose, with every check passed."""
+def _nearby_ik(world: World, tip: np.ndarray, orientation: np.ndarray,
+               seed: np.ndarray) -> np.ndarray | None:
+    """IK on seed's branch: a straight joint move from seed keeps the tip near a line."""
+    q = world.inverse_kinematics(tip, orientation, seed=seed)
+    return None if q is None or np.max(np.abs(q - seed)) > _BRANCH_JUMP else q
+
+
+def _motion(world: World, planner: MotionPlanner, state: FetchState, tip: np.ndarray,
+            orientation: np.ndarray, config: FetchConfig, pick: int, seed: int
+            ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(path to the approach, goal joints) for a contact / release tip pose, every segment
+    collision-free; pick is the object a PICK grasps (-1 for PLACE). The descent may
+    touch the picked object; the lift carries it (PICK) or leaves the released one."""
     goal = world.inverse_kinematics(tip, orientation, seed=state.joints)
     if goal is None:
         return None
-    approach_tip = tip + np.array([0.0, 0.0, config.approach_distance])
-    approach = world.inverse_kinematics(approach_tip, orientation, seed=goal)
-    if approach is None or np.max(np.abs(approach - goal)) > 0.5:
-        return None  # another IK branch: the "straight" descent would swing the arm
-    checker = planner.checker
-    if checker.path_collides(np.stack([approach, goal]), allowed):
+    above = tip + np.array([0.0, 0.0, config.approach_distance])
+    approach = _nearby_ik(world, above, orientation, goal)
+    if approach is None:
+        return None
+    touching = (pick,) if pick >= 0 else ()
+    if planner.checker.path_collides(np.stack([approach, goal]), touching):
+        return None
+    if not _lift_free(world, planner, state, goal, approach, pick):
         return None
     path = planner.plan(state.joints, approach, seed)
     return None if path is None else (path, goal)
+
+
+def _lift_free(world: World, planner: MotionPlanner, state: FetchState, goal: np.ndarray,
+               approach: np.ndarray, pick: int) -> bool:
+    """Whether the lift after the grasp (holding pick) or release is collision-free; the
+    World is returned to the state's grasp."""
+    world.pose_arm(goal)
+    if pick >= 0:
+        world.hold(pick)
+        free = not planner.checker.path_collides(np.stack([goal, approach]))
+    else:
+        world.suction_off()
+        free = not planner.checker.path_collides(np.stack([goal, approach]), (state.held,))
+    world.suction_off()
+    if pick >= 0:
+        picked = state.objects[pick]
+        world.set_object_pose(pick, picked.position, yaw_quaternion(picked.yaw))
+    load_held(world, state)
+    return free
+
+
+def load_held(world: World, state: FetchState) -> None:
+    """Put the state's held object back on the cup at the state's joints."""
+    if state.held >= 0:
+        held = state.objects[state.held]
+        world.set_object_pose(state.held, held.position, yaw_quaternion(held.yaw))
+        world.set_joint_positions(state.joints)
+        world.hold(state.held)
+    else:
+        world.set_joint_positions(state.joints)
 
 
 def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
@@ -93,8 +135,7 @@ def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: Fa
         if contact is None:
             continue
         point, normal = contact
-        planned = _approach_and_goal(world, planner, state, point, DOWN, config, (index,),
-                                     _seed(rng))
+        planned = _motion(world, planner, state, point, DOWN, config, index, _seed(rng))
         if planned is None:
             continue
         path, goal = planned
@@ -142,13 +183,10 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
         world.suction_off()
         world.set_object_pose(state.held, position, yaw_quaternion(held.yaw + dyaw))
         clear = _clear(world, state.held, config)
-        world.set_object_pose(state.held, held.position, yaw_quaternion(held.yaw))
-        world.set_joint_positions(state.joints)
-        world.hold(state.held)
+        load_held(world, state)
         if not clear:
             continue
-        planned = _approach_and_goal(world, planner, state, tip, orientation, config, (),
-                                     _seed(rng))
+        planned = _motion(world, planner, state, tip, orientation, config, -1, _seed(rng))
         if planned is None:
             continue
         path, goal = planned

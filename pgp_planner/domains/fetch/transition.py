@@ -41,11 +41,13 @@ def _move(world: World, path: np.ndarray, config: FetchConfig) -> None:
     dense = densify(path, config.follow_step)
     for q in dense[1:]:
         if config.execution == "kinematic":
-            world.set_joint_positions(q)
+            world.pose_arm(q)
             world.step(1)
         else:
             world.command_joint_positions(q)
             world.step(config.dynamic_steps_per_waypoint)
+    if config.execution == "kinematic":
+        world.set_joint_positions(dense[-1])  # motor targets hold the arm while settling
 
 
 def _settle(world: World, config: FetchConfig) -> None:

@@ -58,9 +58,10 @@ class FetchAction:
     """PICK(object, contact) or PLACE(position, dyaw), with its planned joint motion.
 
     Execution: follow `path` (collision-free, from the current joints to the approach
-    configuration 2 cm behind the contact / above the release pose), move straight to
-    `joint_goal` (cup at the contact point / object at its release pose), switch suction
-    on (PICK) or off (PLACE), and retreat to path[-1].
+    configuration approach_distance above the contact / release pose), move straight down
+    to `joint_goal` (cup at the contact point / object at its release pose), switch
+    suction on (PICK) or off (PLACE), and move straight back up to path[-1], where the
+    arm rests. Both straight segments are collision-checked when the action is sampled.
     """
 
     kind: str
@@ -75,7 +76,6 @@ class FetchAction:
     """(6,) joints with the cup at the contact (PICK) or the object at release (PLACE)."""
     path: np.ndarray
     """(K, 6) joint waypoints of the planned motion; empty (0, 6) for none."""
-
     @property
     def feasible(self) -> bool:
         """False for the sentinel a rollout takes when no action can be sampled."""
