@@ -1,0 +1,36 @@
+"""Draw V~ over the light-dark room for a fixed history, one panel per method (Figure 1).
+
+    python -m pgp_planner.cli.plot_value_map --models runs/models --trees 50 --seed 0 \
+        --out docs/figures/light_dark_value_map.png
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pgp_planner.learning.episodes import load_networks
+from pgp_planner.learning.figures import plot_value_maps
+from pgp_planner.learning.hparams import METHODS
+from pgp_planner.pomcpow.domain import History
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse, load each method's value net, draw."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--models", type=Path, default=Path("runs/models"))
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=["igp", "sf_pgp",
+                                                                          "pgp"])
+    parser.add_argument("--trees", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--o0", type=float, nargs=2, default=[1.0, 4.0],
+                        help="the history's only observation (a typical start)")
+    parser.add_argument("--out", type=Path, default=Path("docs/figures/light_dark_value_map.png"))
+    args = parser.parse_args(argv)
+    values = {m: load_networks(args.models / f"{m}_{args.trees}_s{args.seed}")[0]
+              for m in args.methods}
+    print(plot_value_maps(values, History([tuple(args.o0)], []), args.out))
+
+
+if __name__ == "__main__":
+    main()

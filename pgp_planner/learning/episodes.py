@@ -1,0 +1,56 @@
+"""Light-dark episodes planned by guided POMCPOW (or unguided, for the baseline), with
+the appendix's per-method UCB constants and widening."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pgp_planner.domains.light_dark_filter import LightDarkFilter
+from pgp_planner.domains.light_dark_problem import sample_light_dark
+from pgp_planner.episode import Episode, run_episode
+from pgp_planner.learning import hparams
+from pgp_planner.learning.checkpoint import load_checkpoint
+from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
+from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.pomcpow.search import POMCPOW
+
+UNGUIDED = "unguided"
+
+
+def method_options(method: str, simulations: int, wave_size: int = 1,
+                   virtual_loss: float = 1.0) -> POMCPOWOptions:
+    """Search options of a method: c = 20 (PGP, SF-PGP) or 50 (IGP, unguided)."""
+    exploration = (hparams.UNGUIDED_EXPLORATION if method == UNGUIDED
+                   else hparams.SETTINGS[method].exploration)
+    k_a, alpha_a, k_o, alpha_o = hparams.WIDENING
+    return POMCPOWOptions(num_simulations=simulations, exploration=exploration,
+                          k_action=k_a, alpha_action=alpha_a, k_observation=k_o,
+                          alpha_observation=alpha_o, wave_size=wave_size,
+                          virtual_loss=virtual_loss)
+
+
+def load_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:
+    """value.pt and policy.pt of one trained method."""
+    value, _ = load_checkpoint(Path(model_dir) / VALUE_FILE)
+    policy, _ = load_checkpoint(Path(model_dir) / POLICY_FILE)
+    if not isinstance(value, ValueNetwork) or not isinstance(policy, PolicyNetwork):
+        raise ValueError(f"{model_dir}: expected a value and a policy checkpoint")
+    return value, policy
+
+
+def run_guided_episode(seed: int, options: POMCPOWOptions,
+                       networks: tuple[ValueNetwork, PolicyNetwork] | None) -> Episode:
+    """One episode on the same problem as run_light_dark_episode(seed); networks None
+    plans unguided (random proposals, rollouts)."""
+    setup = sample_light_dark(np.random.default_rng([seed, 0]))
+    domain = setup.domain
+    if networks is None:
+        planner = POMCPOW(domain, options)
+    else:
+        guide = NetworkGuide(*networks)
+        planner = POMCPOW(domain, options, proposal=guide, evaluator=guide)
+    return run_episode(setup, planner, LightDarkFilter(domain), seed)

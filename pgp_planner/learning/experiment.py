@@ -1,0 +1,121 @@
+"""The evaluation grid of SPEC section 6: methods x data sizes x training seeds x episodes.
+
+A job is one (method, data size, training seed) with its model directory; a task is one
+episode of a job. Workers load each model directory once and keep it.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pgp_planner.learning.episodes import (
+    UNGUIDED,
+    load_networks,
+    method_options,
+    run_guided_episode,
+)
+from pgp_planner.stats import Interval, mean_interval, wilson_interval
+
+
+@dataclass(frozen=True)
+class Job:
+    """One trained configuration (unguided: trees = 0, no model)."""
+
+    method: str
+    trees: int
+    train_seed: int
+    model_dir: str | None
+
+
+@dataclass(frozen=True)
+class Task:
+    """One episode of a job."""
+
+    job: Job
+    episode_seed: int
+    simulations: int
+    wave_size: int
+
+
+_NETWORKS: dict[str, object] = {}
+
+
+def run_task(task: Task) -> dict[str, object]:
+    """Run one episode (in a worker process) and return its CSV row."""
+    import torch
+    torch.set_num_threads(1)
+    job = task.job
+    networks = None
+    if job.model_dir is not None:
+        if job.model_dir not in _NETWORKS:
+            _NETWORKS[job.model_dir] = load_networks(Path(job.model_dir))
+        networks = _NETWORKS[job.model_dir]
+    options = method_options(job.method, task.simulations, task.wave_size)
+    episode = run_guided_episode(task.episode_seed, options, networks)
+    return {**asdict(job), "episode_seed": task.episode_seed,
+            "simulations": task.simulations, "wave_size": task.wave_size,
+            "success": int(episode.success), "steps": episode.steps,
+            "planning_time_s": float(np.mean(episode.planning_times)),
+            "planning_calls": len(episode.planning_times)}
+
+
+def grid_jobs(methods: Iterable[str], trees: Iterable[int], seeds: Iterable[int],
+              models: Path) -> list[Job]:
+    """Unguided once, every other method at every data size and training seed, with
+    models under models/<method>_<trees>_s<seed>."""
+    jobs = []
+    for method in methods:
+        if method == UNGUIDED:
+            jobs.append(Job(UNGUIDED, 0, 0, None))
+            continue
+        jobs += [Job(method, n, s, str(models / f"{method}_{n}_s{s}"))
+                 for n in trees for s in seeds]
+    return jobs
+
+
+def tasks_for(jobs: list[Job], episodes: int, first_seed: int, simulations: int,
+              wave_size: int) -> list[Task]:
+    """Every job on the same episode seeds (paired comparison)."""
+    return [Task(job, first_seed + i, simulations, wave_size)
+            for job in jobs for i in range(episodes)]
+
+
+def write_csv(path: Path, rows: list[dict[str, object]]) -> None:
+    """Rows with the first row's keys as header."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _cells(interval: Interval | None) -> list[float]:
+    return [np.nan] * 3 if interval is None else [interval.estimate, interval.low,
+                                                   interval.high]
+
+
+def summarise_rows(rows: list[dict[str, object]]) -> list[dict[str, object]]:
+    """Per (method, trees), pooled over training seeds: success rate (Wilson 95%),
+    steps of successful episodes and planning time per call (t 95%)."""
+    groups: dict[tuple[str, int], list[dict[str, object]]] = {}
+    for row in rows:
+        groups.setdefault((str(row["method"]), int(row["trees"])), []).append(row)
+    summary = []
+    for (method, trees), group in groups.items():
+        wins = [r for r in group if int(r["success"])]
+        success = wilson_interval(len(wins), len(group))
+        steps = mean_interval([float(r["steps"]) for r in wins]) if wins else None
+        time = mean_interval([float(r["planning_time_s"]) for r in group])
+        seeds = sorted({int(r["train_seed"]) for r in group})
+        cells = [*_cells(success), *_cells(steps), *_cells(time)]
+        names = ["success", "success_low", "success_high", "steps", "steps_low",
+                 "steps_high", "time_s", "time_low", "time_high"]
+        summary.append({"method": method, "trees": trees, "train_seeds": len(seeds),
+                        "episodes": len(group), "successes": len(wins),
+                        **dict(zip(names, cells, strict=True))})
+    return summary

@@ -1,0 +1,94 @@
+"""Figures in the style of the appendix: success rate and steps of successful episodes
+against data size (Figure 2), and a learned value over the room (Figure 1)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.learning.models import ValueNetwork
+from pgp_planner.pomcpow.domain import History
+
+LABELS = {"unguided": "unguided", "igp": "IGP", "sf_pgp": "SF-PGP", "pgp": "PGP"}
+COLOURS = {"unguided": "0.4", "igp": "tab:blue", "sf_pgp": "tab:orange", "pgp": "tab:red"}
+
+
+def plot_data_size(summary: list[dict[str, object]], path: Path) -> Path:
+    """Two panels (success rate; steps of successful episodes) against trees, 95% CIs;
+    unguided, which uses no data, is a band across."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    sizes = sorted({int(r["trees"]) for r in summary if r["method"] != "unguided"})
+    for panel, (key, title) in enumerate((("success", "success rate"),
+                                          ("steps", "time-steps of successful episodes"))):
+        ax = axes[panel]
+        for method in LABELS:
+            rows = sorted((r for r in summary if r["method"] == method),
+                          key=lambda r: int(r["trees"]))
+            if not rows:
+                continue
+            est = np.array([float(r[key]) for r in rows])
+            low = np.array([float(r[f"{key}_low"]) for r in rows])
+            high = np.array([float(r[f"{key}_high"]) for r in rows])
+            if method == "unguided":
+                ax.axhline(est[0], color=COLOURS[method], label=LABELS[method])
+                ax.axhspan(low[0], high[0], color=COLOURS[method], alpha=0.15)
+                continue
+            x = np.array([int(r["trees"]) for r in rows], dtype=float)
+            x = x * (1 + 0.04 * (list(LABELS).index(method) - 2))  # side by side
+            ax.errorbar(x, est, yerr=[est - low, high - est], marker="o", capsize=3,
+                        color=COLOURS[method], label=LABELS[method])
+        ax.set_xscale("log")
+        ax.set_xticks(sizes, [str(s) for s in sizes])
+        ax.set_xlabel("search trees of training data")
+        ax.set_title(title)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def value_grid(value: ValueNetwork, history: History, xs: np.ndarray,
+               ys: np.ndarray) -> np.ndarray:
+    """V~(h, a, o = p) for every grid point p, with a = p - (last observation): the value
+    of stepping to p and seeing it exactly (points beyond |a| = 2 are extrapolation)."""
+    guide = NetworkGuide(value, None)
+    last = np.asarray(history.observations[-1], dtype=float)
+    points = [(float(x), float(y)) for y in ys for x in xs]
+    histories = [history.extended([(p[0] - last[0], p[1] - last[1])], [p]) for p in points]
+    values = np.concatenate([guide.values(histories[i:i + 512])
+                             for i in range(0, len(histories), 512)])
+    return values.reshape(len(ys), len(xs))
+
+
+def plot_value_maps(values: dict[str, ValueNetwork], history: History, path: Path,
+                    light_x: float = 4.0) -> Path:
+    """One panel per method: V~ normalised to [0, 1] over the room (Figure 1's style)."""
+    xs, ys = np.linspace(-3, 6, 91), np.linspace(-2, 6, 81)
+    fig, axes = plt.subplots(1, len(values), figsize=(4 * len(values), 3.6), squeeze=False)
+    last = history.observations[-1]
+    for ax, (method, network) in zip(axes[0], values.items(), strict=True):
+        with torch.no_grad():
+            grid = value_grid(network, history, xs, ys)
+        grid = (grid - grid.min()) / max(grid.max() - grid.min(), 1e-12)
+        image = ax.imshow(grid, origin="lower", extent=(xs[0], xs[-1], ys[0], ys[-1]),
+                          cmap="viridis", vmin=0, vmax=1)
+        ax.axvline(light_x, color="w", ls="--", lw=1)
+        ax.add_patch(plt.Rectangle((-2, -0.5), 1, 1, fill=False, ec="r", lw=1))
+        ax.add_patch(plt.Circle(last, 2.0, fill=False, ec="w", lw=0.8, ls=":"))
+        ax.plot(*last, "w*", ms=10)
+        ax.set_title(f"{LABELS.get(method, method)}: normalised V~")
+        fig.colorbar(image, ax=ax, fraction=0.046)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,97 @@
+"""The learned networks plugged into POMCPOW's two hooks.
+
+NetworkGuide is both the LeafEvaluator (r + gamma V~(hao) instead of a rollout) and the
+ActionProposal (a ~ pi_theta(h)). A wave of leaves costs one value forward pass and one
+policy-encoder pass: the policy condition of every new node is computed in the same
+batch and cached, because the node's first action proposal comes right after it is
+reached again. Proposals are then decoded from the cache in small blocks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
+from pgp_planner.learning.tokens import collate, interleave
+from pgp_planner.pomcpow.domain import History
+from pgp_planner.pomcpow.hooks import Leaf, LeafEvaluation
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_planner.pomcpow.tree import SearchTree
+
+
+def history_tokens(history: History) -> np.ndarray:
+    """Token values of an executed-plus-tree history."""
+    return interleave(np.asarray(history.observations, dtype=np.float32),
+                      np.asarray(history.actions, dtype=np.float32).reshape(-1, 2))
+
+
+class NetworkGuide:
+    """V~ scores new leaves in batches; pi_theta proposes actions (None: random)."""
+
+    returns_q = False
+
+    def __init__(self, value: ValueNetwork, policy: PolicyNetwork | None,
+                 random_proposal=None, proposals_per_block: int = 4) -> None:
+        self.value = value.eval()
+        self.policy = None if policy is None else policy.eval()
+        self.random_proposal = random_proposal
+        """Used when policy is None (a value-only guide, e.g. for ablations and tests)."""
+        self.block = proposals_per_block
+        self.scale = float(value.config.output_scale)
+        self.forward_calls = 0
+        """Value forward passes so far (batched evaluation makes this << leaves)."""
+        self._tree: SearchTree | None = None
+        self._conditions: dict[int, torch.Tensor] = {}
+        self._pending: dict[int, list[tuple[float, float]]] = {}
+
+    # ----- values -----
+    def values(self, histories: Sequence[History]) -> np.ndarray:
+        """Scaled V~ of each history, in one forward pass."""
+        batch = collate([history_tokens(h) for h in histories])
+        with torch.no_grad():
+            scores = self.value(batch)
+        self.forward_calls += 1
+        return scores.double().numpy() * self.scale
+
+    def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
+                 rng: FastRng) -> LeafEvaluation:
+        """V~(hao) of a wave of leaves; their policy conditions are cached on the way."""
+        self._use(tree)
+        histories = [tree.history(leaf.belief_node) for leaf in leaves]
+        values = self.values(histories)
+        if self.policy is not None:
+            conditions = self._encode(histories)
+            for leaf, condition in zip(leaves, conditions, strict=True):
+                self._conditions[leaf.belief_node] = condition
+        return LeafEvaluation(values)
+
+    # ----- actions -----
+    def propose(self, tree: SearchTree, belief_node: int, state, rng: FastRng):
+        """A CVAE sample for belief_node (decoded in blocks from the cached condition)."""
+        if self.policy is None:
+            return self.random_proposal.propose(tree, belief_node, state, rng)
+        self._use(tree)
+        pending = self._pending.setdefault(belief_node, [])
+        if not pending:
+            condition = self._conditions.get(belief_node)
+            if condition is None:  # the root, or a node reached before its wave ended
+                condition = self._encode([tree.history(belief_node)])[0]
+                self._conditions[belief_node] = condition
+            generator = torch.Generator().manual_seed(int(rng.random() * 2**62))
+            with torch.no_grad():
+                actions = self.policy.sample(condition[None], self.block, generator)[0]
+            pending.extend(map(tuple, actions.double().tolist()))
+        return pending.pop()
+
+    def _encode(self, histories: Sequence[History]) -> torch.Tensor:
+        """Policy conditions of histories, one batch."""
+        with torch.no_grad():
+            return self.policy.condition(collate([history_tokens(h) for h in histories]))
+
+    def _use(self, tree: SearchTree) -> None:
+        """Drop the caches when a new search (a new tree) begins."""
+        if tree is not self._tree:
+            self._tree, self._conditions, self._pending = tree, {}, {}

@@ -1,0 +1,56 @@
+"""Appendix B.2 hyper-parameters (light-dark), chosen by the data size in trees."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+METHODS = ("pgp", "sf_pgp", "igp")
+
+
+@dataclass(frozen=True)
+class MethodSettings:
+    """What differs between methods, in training and in search."""
+
+    value_loss: str
+    """'preference' (Bradley-Terry pairs) or 'mse' (return-to-go / 100)."""
+    policy_loss: str
+    """'preference' (candidates weighted by softmax(Q~ / tau)) or 'imitation'."""
+    beta: float
+    """CVAE KL weight: 0.5 preference, 0.25 imitation."""
+    exploration: float
+    """UCB constant c in guided search: 20 for PGP / SF-PGP, 50 for IGP and unguided."""
+
+
+SETTINGS = {
+    "pgp": MethodSettings("preference", "preference", 0.5, 20.0),
+    "sf_pgp": MethodSettings("preference", "preference", 0.5, 20.0),
+    "igp": MethodSettings("mse", "imitation", 0.25, 50.0),
+}
+UNGUIDED_EXPLORATION = 50.0
+WIDENING = (0.5, 0.5, 0.5, 0.5)
+"""(k_a, alpha_a, k_o, alpha_o) on light-dark, every method."""
+RETURN_SCALE = 100.0
+"""IGP regresses return-to-go / RETURN_SCALE."""
+CANDIDATES = 7
+"""Random candidate actions beside the true one in the preference-weighted CVAE."""
+TEMPERATURE = 0.005
+"""tau of softmax(Q~ / tau)."""
+
+
+def value_batch_size(num_trees: int) -> int:
+    """128 / 512 / 2048 for 10 / 50 / >= 100 trees (in between: the smaller setting)."""
+    if num_trees >= 100:
+        return 2048
+    return 512 if num_trees >= 50 else 128
+
+
+POLICY_BATCH_SIZE = 64
+
+
+def learning_rate(num_trees: int) -> float:
+    """1e-4, or 1e-5 for the 10-tree data set."""
+    return 1e-5 if num_trees <= 10 else 1e-4
+
+
+WEIGHT_DECAY = 1e-5
+DROPOUT = 0.1

@@ -1,0 +1,58 @@
+"""One method's networks from one data set: the value net, then the policy (which, for
+PGP and SF-PGP, is weighted by the value net read as Q~), each saved as a checkpoint."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from pgp_planner.learning import hparams
+from pgp_planner.learning.checkpoint import save_checkpoint
+from pgp_planner.learning.models import HistoryEncoderConfig, PolicyConfig, ValueConfig
+from pgp_planner.learning.prefixes import PrefixTable
+from pgp_planner.learning.training import TrainConfig, train_policy, train_value
+
+VALUE_FILE, POLICY_FILE = "value.pt", "policy.pt"
+
+
+@dataclass(frozen=True)
+class MethodRun:
+    """Everything that decides one method's networks."""
+
+    method: str
+    data: Path
+    trees: int
+    seed: int
+    value: TrainConfig
+    policy: TrainConfig
+    encoder: HistoryEncoderConfig = field(default_factory=HistoryEncoderConfig)
+
+
+def appendix_configs(trees: int, seed: int, value_steps: int,
+                     policy_steps: int) -> tuple[TrainConfig, TrainConfig]:
+    """Training configs with appendix B.2's batch sizes and learning rate for trees."""
+    lr = hparams.learning_rate(trees)
+    return (TrainConfig(value_steps, hparams.value_batch_size(trees), lr, seed=seed),
+            TrainConfig(policy_steps, hparams.POLICY_BATCH_SIZE, lr, seed=seed))
+
+
+def train_method(run: MethodRun, out_dir: Path, log_dir: Path | None = None,
+                 progress: bool = True) -> tuple[Path, Path]:
+    """Train and save value.pt and policy.pt under out_dir; return their paths."""
+    table = PrefixTable.load(run.data, run.trees)
+    settings = hparams.SETTINGS[run.method]
+    scale = hparams.RETURN_SCALE if settings.value_loss == "mse" else 1.0
+    value_config = ValueConfig(encoder=run.encoder, output_scale=scale)
+    value = train_value(table, run.method, run.value, value_config,
+                        None if log_dir is None else log_dir / "value", progress)
+    policy = train_policy(table, run.method, replace(run.policy, seed=run.seed),
+                          value.model if settings.policy_loss == "preference" else None,
+                          PolicyConfig(encoder=run.encoder),
+                          None if log_dir is None else log_dir / "policy", progress)
+    out_dir = Path(out_dir)
+    common = {"method": run.method, "seed": run.seed, "data": table.manifest}
+    value_path = save_checkpoint(out_dir / VALUE_FILE, value.model,
+                                 training=value.summary(run.value), **common)
+    policy_path = save_checkpoint(out_dir / POLICY_FILE, policy.model,
+                                  training=policy.summary(run.policy), **common)
+    return value_path, policy_path

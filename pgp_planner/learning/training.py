@@ -1,0 +1,253 @@
+"""Training loops for the value (V~ / Q~) and policy networks, with held-out early
+stopping, tqdm progress and TensorBoard logs.
+
+Steps draw fresh random batches (pairs, prefixes or decisions) from the training rows;
+every eval_every steps a fixed held-out set is scored, the best weights are kept, and
+training stops after patience evaluations without improvement.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.tensorboard import SummaryWriter
+from tqdm import tqdm
+
+from pgp_planner.learning import hparams
+from pgp_planner.learning.labels import Pairs, PairSampler, return_to_go
+from pgp_planner.learning.losses import (
+    bradley_terry,
+    candidate_weights,
+    cvae_elbo,
+    value_mse,
+    weighted_cvae,
+)
+from pgp_planner.learning.models import PolicyConfig, PolicyNetwork, ValueConfig, ValueNetwork
+from pgp_planner.learning.prefixes import PrefixTable, Samples
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run; defaults from appendix B.2 via hparams for the data size."""
+
+    steps: int
+    batch_size: int
+    learning_rate: float
+    weight_decay: float = hparams.WEIGHT_DECAY
+    eval_every: int = 50
+    patience: int = 5
+    held_out: float = 0.1
+    """Fraction of trajectories held out for early stopping."""
+    eval_size: int = 2048
+    """Held-out pairs / prefixes / decisions scored at each evaluation."""
+    seed: int = 0
+
+
+@dataclass
+class TrainResult:
+    """The best model and how training went."""
+
+    model: torch.nn.Module
+    best_step: int
+    best_metrics: dict[str, float]
+    steps_run: int
+    history: list[dict[str, float]]
+
+    def summary(self, config: TrainConfig) -> dict[str, object]:
+        """What a checkpoint records about training."""
+        return {"config": asdict(config), "best_step": self.best_step,
+                "best_metrics": self.best_metrics, "steps_run": self.steps_run}
+
+
+def _fit(model: torch.nn.Module, train_step: Callable[[np.random.Generator], torch.Tensor],
+         evaluate: Callable[[], dict[str, float]], config: TrainConfig,
+         log_dir: Path | None, progress: bool) -> TrainResult:
+    """The shared loop; evaluate returns metrics with 'score' (higher is better)."""
+    rng = np.random.default_rng([config.seed, 1])
+    optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate,
+                                  weight_decay=config.weight_decay)
+    writer = SummaryWriter(str(log_dir)) if log_dir is not None else None
+    best_score, best_step, best_state, best_metrics = -math.inf, 0, None, {}
+    history: list[dict[str, float]] = []
+    waited, step = 0, 0
+    bar = tqdm(range(1, config.steps + 1), unit="step", disable=not progress)
+    for step in bar:
+        model.train()
+        loss = train_step(rng)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        if writer is not None:
+            writer.add_scalar("train/loss", loss.item(), step)
+        if step % config.eval_every and step != config.steps:
+            continue
+        metrics = evaluate()
+        history.append({"step": step, "train_loss": loss.item(), **metrics})
+        if writer is not None:
+            for name, value in metrics.items():
+                writer.add_scalar(f"held_out/{name}", value, step)
+        bar.set_postfix(loss=f"{loss.item():.4f}", score=f"{metrics['score']:.4f}")
+        if metrics["score"] > best_score:
+            best_score, best_step, best_metrics = metrics["score"], step, metrics
+            best_state, waited = copy.deepcopy(model.state_dict()), 0
+        else:
+            waited += 1
+            if waited >= config.patience:
+                break
+    if writer is not None:
+        writer.close()
+    if best_state is not None:
+        model.load_state_dict(best_state)
+    model.eval()
+    return TrainResult(model, best_step, best_metrics, step, history)
+
+
+def _seeded(seed: int) -> None:
+    """Fix torch's global stream (initial weights, dropout, CVAE noise)."""
+    torch.manual_seed(seed)
+
+
+def pair_scores(model: ValueNetwork, table: PrefixTable,
+                pairs: Pairs) -> tuple[torch.Tensor, torch.Tensor]:
+    """Scores of both members of each pair."""
+    return model(table.batch(pairs.first)), model(table.batch(pairs.second))
+
+
+def pair_metrics(model: ValueNetwork, table: PrefixTable, pairs: Pairs) -> dict[str, float]:
+    """Held-out Bradley-Terry loss and accuracy on the decisive (non-tie) pairs."""
+    model.eval()
+    with torch.no_grad():
+        first, second = pair_scores(model, table, pairs)
+        label = torch.as_tensor(pairs.label, dtype=torch.float32)
+        loss = bradley_terry(first, second, label).item()
+    decisive = pairs.label != 0.5
+    correct = ((first - second).numpy() > 0) == (pairs.label > 0.5)
+    accuracy = float(correct[decisive].mean()) if decisive.any() else math.nan
+    return {"loss": loss, "pair_accuracy": accuracy, "score": accuracy}
+
+
+def _training_samples(table: PrefixTable, method: str,
+                      rows: np.ndarray) -> Samples:
+    """Preference nets score both endings (one net is V~ and Q~); IGP's V~ only h."""
+    endings = ("observation", "action") if method != "igp" else ("observation",)
+    parts = [table.samples(rows, e) for e in endings]
+    return Samples(*(np.concatenate([getattr(p, f) for p in parts])
+                     for f in ("row", "length", "success", "remaining")))
+
+
+def train_value(table: PrefixTable, method: str, config: TrainConfig,
+                model_config: ValueConfig | None = None, log_dir: Path | None = None,
+                progress: bool = True) -> TrainResult:
+    """V~ (and Q~) of one method: Bradley-Terry pairs (pgp, sf_pgp) or MSE (igp)."""
+    settings = hparams.SETTINGS[method]
+    _seeded(config.seed)
+    train_rows, val_rows = table.split(config.held_out, config.seed)
+    if settings.value_loss == "mse":
+        model_config = model_config or ValueConfig(output_scale=hparams.RETURN_SCALE)
+    model = ValueNetwork(model_config or ValueConfig())
+    train = _training_samples(table, method, train_rows)
+    val = _training_samples(table, method, val_rows)
+    eval_rng = np.random.default_rng([config.seed, 2])
+    if settings.value_loss == "preference":
+        sampler = PairSampler(train, method)
+        val_pairs = PairSampler(val, method).sample(config.eval_size, eval_rng)
+
+        def step(rng: np.random.Generator) -> torch.Tensor:
+            pairs = sampler.sample(config.batch_size, rng)
+            first, second = pair_scores(model, table, pairs)
+            return bradley_terry(first, second, torch.as_tensor(pairs.label,
+                                                                dtype=torch.float32))
+
+        def evaluate() -> dict[str, float]:
+            return pair_metrics(model, table, val_pairs)
+    else:
+        scale = model.config.output_scale
+        val_set = val.subset(eval_rng.integers(len(val), size=min(config.eval_size, len(val))))
+
+        def targets(samples: Samples) -> torch.Tensor:
+            rtg = return_to_go(samples.success, samples.remaining) / scale
+            return torch.as_tensor(rtg, dtype=torch.float32)
+
+        def step(rng: np.random.Generator) -> torch.Tensor:
+            batch = train.subset(rng.integers(len(train), size=config.batch_size))
+            return value_mse(model(table.batch(batch)), targets(batch))
+
+        def evaluate() -> dict[str, float]:
+            model.eval()
+            with torch.no_grad():
+                mse = value_mse(model(table.batch(val_set)), targets(val_set)).item()
+            return {"mse": mse, "score": -mse}
+    return _fit(model, step, evaluate, config, log_dir, progress)
+
+
+def random_candidates(n: int, k: int, rng: np.random.Generator,
+                      max_step: float = 2.0) -> np.ndarray:
+    """(n, k, 2) random light-dark actions: radius U[0, max_step], angle U(-pi, pi]."""
+    radius = max_step * rng.random((n, k))
+    angle = np.pi - 2.0 * np.pi * rng.random((n, k))
+    return np.stack([radius * np.cos(angle), radius * np.sin(angle)], -1).astype(np.float32)
+
+
+def preference_candidates(table: PrefixTable, samples: Samples, q_network: ValueNetwork,
+                          rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """The true next action plus K random ones, and their softmax(Q~ / tau) weights."""
+    true = table.next_actions(samples)[:, None, :]
+    candidates = np.concatenate(
+        [true, random_candidates(len(samples), hparams.CANDIDATES, rng)], axis=1)
+    with torch.no_grad():
+        q = q_network(table.batch_with_actions(samples, candidates))
+    weights = candidate_weights(q.view(len(samples), -1), hparams.TEMPERATURE)
+    return torch.from_numpy(candidates), weights
+
+
+def train_policy(table: PrefixTable, method: str, config: TrainConfig,
+                 q_network: ValueNetwork | None = None,
+                 model_config: PolicyConfig | None = None, log_dir: Path | None = None,
+                 progress: bool = True) -> TrainResult:
+    """pi_theta of one method: imitation of successful actions (igp) or the
+    preference-weighted CVAE over candidates scored by q_network (pgp, sf_pgp)."""
+    settings = hparams.SETTINGS[method]
+    imitation = settings.policy_loss == "imitation"
+    if not imitation and q_network is None:
+        raise ValueError(f"{method}'s policy needs the trained Q~ network")
+    _seeded(config.seed)
+    model = PolicyNetwork(model_config or PolicyConfig())
+    train_rows, val_rows = table.split(config.held_out, config.seed)
+    train = table.decisions(train_rows, successful_only=imitation)
+    val = table.decisions(val_rows, successful_only=imitation)
+    if not len(train) or not len(val):
+        raise ValueError("no policy data (imitation needs successful trajectories)")
+    eval_rng = np.random.default_rng([config.seed, 2])
+    val_set = val.subset(eval_rng.integers(len(val), size=min(config.eval_size, len(val))))
+    val_candidates = (None if imitation else
+                      preference_candidates(table, val_set, q_network, eval_rng))
+
+    def loss_of(samples: Samples, candidates: tuple[torch.Tensor, torch.Tensor] | None,
+                rng: np.random.Generator | None) -> torch.Tensor:
+        condition = model.condition(table.batch(samples))
+        if imitation:
+            actions = torch.from_numpy(table.next_actions(samples))
+            return cvae_elbo(model, actions, condition, settings.beta)
+        actions, weights = candidates or preference_candidates(table, samples, q_network, rng)
+        return weighted_cvae(model, actions, condition, weights, settings.beta)
+
+    def step(rng: np.random.Generator) -> torch.Tensor:
+        return loss_of(train.subset(rng.integers(len(train), size=config.batch_size)), None,
+                       rng)
+
+    def evaluate() -> dict[str, float]:
+        model.eval()
+        state = torch.random.get_rng_state()
+        torch.manual_seed(config.seed)  # the same ELBO noise at every evaluation
+        with torch.no_grad():
+            loss = loss_of(val_set, val_candidates, None).item()
+        torch.random.set_rng_state(state)
+        return {"loss": loss, "score": -loss}
+
+    return _fit(model, step, evaluate, config, log_dir, progress)

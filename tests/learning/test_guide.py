@@ -1,0 +1,91 @@
+"""Guided POMCPOW: batched and one-by-one network values agree, the networks are really
+called, a value that prefers a region changes the chosen action, the CVAE proposes."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from pgp_planner.domains.light_dark import LightDark, LightDarkConfig
+from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
+from pgp_planner.learning.training import train_policy, train_value
+from pgp_planner.pomcpow import POMCPOW, History, ParticleBelief, POMCPOWOptions
+from pgp_planner.pomcpow.hooks import Leaf, RandomProposal
+from pgp_planner.pomcpow.tree import SearchTree
+from tests.learning.helpers import (
+    quick,
+    sided_table,
+    single_threaded,
+    tiny_policy,
+    tiny_value,
+)
+
+single_threaded()
+
+# The light at x = 0 and a far goal: observations near the start are exact, nothing ends.
+DOMAIN = LightDark((30.0, 30.0), LightDarkConfig(light_x=0.0))
+BELIEF = ParticleBelief(np.zeros((20, 2)))
+HISTORY = History([(0.0, 0.0)], [])
+
+
+def _search(guide: NetworkGuide, seed: int, wave: int = 1, sims: int = 60):
+    options = POMCPOWOptions(num_simulations=sims, exploration=1.0, wave_size=wave,
+                             max_depth=4)
+    return POMCPOW(DOMAIN, options, proposal=guide, evaluator=guide).search(
+        BELIEF, HISTORY, seed=seed)
+
+
+def _trained_value(side: float) -> ValueNetwork:
+    """A value trained to prefer observations with sign(x) = side."""
+    return train_value(sided_table(successful_side=side), "sf_pgp", quick(50),
+                       tiny_value(), progress=False).model
+
+
+def test_batched_and_single_evaluation_agree() -> None:
+    torch.manual_seed(0)
+    guide = NetworkGuide(ValueNetwork(tiny_value(3.0)).eval(), None)
+    rng = np.random.default_rng(0)
+    histories = [HISTORY.extended([tuple(a) for a in rng.normal(size=(k, 2))],
+                                  [tuple(o) for o in rng.normal(size=(k, 2))])
+                 for k in (0, 3, 1, 7, 2, 30)]
+    batched = guide.values(histories)
+    single = np.array([guide.values([h])[0] for h in histories])
+    np.testing.assert_allclose(batched, single, rtol=0, atol=1e-5)
+    # the same through the LeafEvaluator hook, over a real tree's leaves
+    tree = SearchTree(HISTORY)
+    nodes = []
+    for h in histories[1:4]:
+        parent = 0
+        for a, o in zip(h.actions, h.observations[1:], strict=True):
+            parent = tree.add_belief(tree.add_action(parent, a), o)
+        nodes.append(parent)
+    leaves = [Leaf(n, int(tree.b_parent[n]), (0.0, 0.0), 3, False) for n in nodes]
+    hook = guide.evaluate(tree, leaves, None).values
+    np.testing.assert_allclose(hook, single[1:4], atol=1e-5)
+
+
+def test_a_value_that_prefers_a_region_changes_the_chosen_action() -> None:
+    for side in (1.0, -1.0):
+        value = _trained_value(side)
+        guide = NetworkGuide(value, None, random_proposal=RandomProposal(DOMAIN))
+        calls_before = guide.forward_calls
+        chosen = [_search(guide, seed).action[0] for seed in range(6)]
+        assert guide.forward_calls > calls_before  # V~ replaced the rollouts
+        assert sum(np.sign(chosen) == side) >= 5, (side, chosen)
+
+
+def test_waves_batch_the_leaves_and_the_cvae_proposes() -> None:
+    table = sided_table(action=(1.5, 0.0))
+    policy = train_policy(table, "igp", quick(80), model_config=tiny_policy(),
+                          progress=False).model
+    assert isinstance(policy, PolicyNetwork)
+    value = ValueNetwork(tiny_value()).eval()
+    counts = {}
+    for wave in (1, 8):
+        guide = NetworkGuide(value, policy)
+        result = _search(guide, seed=3, wave=wave)
+        counts[wave] = guide.forward_calls
+        actions = np.array([c.action for c in result.root_children])
+        assert np.linalg.norm(actions.mean(0) - [1.5, 0.0]) < 0.4  # imitated, not random
+    assert counts[8] * 4 < counts[1]  # up to 8 leaves per forward pass

@@ -1,0 +1,81 @@
+"""A few training steps lower the loss and beat chance on held-out pairs; checkpoints
+round-trip exactly and describe themselves."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
+from pgp_planner.learning.labels import PairSampler
+from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
+from pgp_planner.learning.training import pair_metrics, train_policy, train_value
+from tests.learning.helpers import (
+    quick,
+    sided_table,
+    single_threaded,
+    tiny_policy,
+    tiny_value,
+)
+
+single_threaded()
+
+
+def test_preference_training_beats_chance_on_held_out_pairs() -> None:
+    table = sided_table()
+    held_out = sided_table(90, seed=1)
+    pairs = PairSampler(held_out.samples(np.arange(len(held_out)), "observation"),
+                        "sf_pgp").sample(400, np.random.default_rng(3))
+    torch.manual_seed(0)
+    before = pair_metrics(ValueNetwork(tiny_value()), held_out, pairs)
+    result = train_value(table, "sf_pgp", quick(60), tiny_value(), progress=False)
+    after = pair_metrics(result.model, held_out, pairs)
+    assert after["loss"] < before["loss"]
+    assert after["pair_accuracy"] > 0.9  # chance is 0.5
+    assert result.history[-1]["train_loss"] < result.history[0]["train_loss"] + 0.1
+    pgp = train_value(table, "pgp", quick(40), tiny_value(), progress=False)
+    assert pgp.best_metrics["pair_accuracy"] > 0.75
+
+
+def test_igp_value_and_policy_losses_fall() -> None:
+    table = sided_table(action=(1.5, 0.0))
+    value = train_value(table, "igp", quick(60), tiny_value(100.0), progress=False)
+    assert value.history[-1]["mse"] < 0.5 * value.history[0]["mse"]
+    policy = train_policy(table, "igp", quick(60), model_config=tiny_policy(),
+                          progress=False)
+    assert policy.history[-1]["loss"] < 0.5 * policy.history[0]["loss"]
+
+
+def test_preference_policy_trains_with_a_q_network() -> None:
+    table = sided_table()
+    q = train_value(table, "pgp", quick(20), tiny_value(), progress=False).model
+    policy = train_policy(table, "pgp", quick(40), q_network=q, model_config=tiny_policy(),
+                          progress=False)
+    assert policy.history[-1]["loss"] < policy.history[0]["loss"]
+
+
+def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
+    table = sided_table(30)
+    batch = table.batch(table.samples(np.arange(len(table)), "observation"))
+    torch.manual_seed(0)
+    value = ValueNetwork(tiny_value(100.0)).eval()
+    policy = PolicyNetwork(tiny_policy()).eval()
+    data = {"directory": "x", "trees": 10}
+    for model in (value, policy):
+        path = save_checkpoint(tmp_path / f"{type(model).__name__}.pt", model, method="igp",
+                               seed=7, data=data, training={"steps": 3})
+        loaded, meta = load_checkpoint(path)
+        assert type(loaded) is type(model) and loaded.config == model.config
+        assert meta["seed"] == 7 and meta["data"] == data and meta["method"] == "igp"
+        assert meta["code_version"] and meta["training"] == {"steps": 3}
+        with torch.no_grad():
+            if isinstance(model, ValueNetwork):
+                assert torch.equal(model(batch), loaded(batch))
+            else:
+                condition = model.condition(batch)
+                assert torch.equal(condition, loaded.condition(batch))
+                g1, g2 = torch.Generator().manual_seed(1), torch.Generator().manual_seed(1)
+                assert torch.equal(model.sample(condition, 3, g1),
+                                   loaded.sample(condition, 3, g2))
