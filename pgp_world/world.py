@@ -250,11 +250,14 @@ class World:
             position, orientation = matrix_to_pose(tool @ self._grip.relative)
             self.set_object_pose(self._grip.index, position, orientation)
 
-    def pose_arm(self, q: np.ndarray) -> None:
+    def pose_arm(self, q: np.ndarray, velocities: np.ndarray | None = None) -> None:
         """Teleport the arm (and a held object) without touching the motor targets: the
-        cheap configuration change of collision checking (unchecked input)."""
+        cheap configuration change of collision checking and kinematic path following,
+        where `velocities` (default 0) let contacts see the arm move (unchecked input)."""
+        qd = np.zeros(6) if velocities is None else velocities
         p.resetJointStatesMultiDof(
-            self.robot, self._joints, [[float(v)] for v in q], physicsClientId=self.client
+            self.robot, self._joints, [[float(v)] for v in q],
+            targetVelocities=[[float(v)] for v in qd], physicsClientId=self.client,
         )
         if self._grip is not None:
             tool = p.getLinkState(self.robot, _TOOL_LINK, computeForwardKinematics=True,

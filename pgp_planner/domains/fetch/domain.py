@@ -1,8 +1,10 @@
 """FetchDomain: the fetching POMDP as the POMCPOW core's Domain, on its own World.
 
 Every call poses the domain's private World (a PyBullet DIRECT client) from the given
-state, so states stay plain values and the search can branch anywhere. The transition is
-deterministic given (s, a); the search's randomness is in sampling actions and particles.
+state, so states stay plain values and the search can branch anywhere. The transition has
+no noise of its own: s' depends on (s, a), up to about 0.1 mm on a held object from the
+constraint solver's caches (tests/fetch/test_physics.py), so a search is reproducible
+from a fresh domain and a seed; the randomness is in sampling actions and particles.
 Each generated state carries its rendered cloud, so Z(o | s, a, s') costs one Chamfer.
 """
 
@@ -95,6 +97,11 @@ class FetchDomain:
         if state.held < 0:
             return sample_pick(self.world, self.planner, state, rng, self.config)
         return sample_place(self.world, self.planner, state, rng, self.config)
+
+    def sample_pick(self, state: FetchState, rng: FastRng, index: int) -> FetchAction | None:
+        """A PICK of one given object (for policies that choose the object first)."""
+        self.show(state)
+        return sample_pick(self.world, self.planner, state, rng, self.config, index)
 
     def rollout_action(self, state: FetchState, rng: FastRng) -> FetchAction:
         """The random sampler; the infeasible sentinel (a failure) when it finds nothing."""

@@ -119,9 +119,11 @@ def load_held(world: World, state: FetchState) -> None:
 
 
 def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
-                config: FetchConfig) -> FetchAction | None:
-    """A PICK passing every test, or None after config.pick_tries draws."""
+                config: FetchConfig, index: int | None = None) -> FetchAction | None:
+    """A PICK (of object `index`, default any) passing every test, or None after
+    config.pick_tries draws."""
     candidates = [i for i in range(len(state.objects)) if i != state.held]
+    candidates = candidates if index is None else [index]
     for _ in range(config.pick_tries):
         index = candidates[rng.index(len(candidates))]
         pose = state.objects[index]

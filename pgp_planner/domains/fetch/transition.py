@@ -11,6 +11,8 @@ infeasible in this state; success when the unheld target rests on the goal.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from pgp_planner.domains.fetch.config import FetchConfig
@@ -39,9 +41,10 @@ def applicable(state: FetchState, action: FetchAction) -> bool:
 
 def _move(world: World, path: np.ndarray, config: FetchConfig) -> None:
     dense = densify(path, config.follow_step)
-    for q in dense[1:]:
+    rate = 1.0 / world.config.time_step
+    for previous, q in itertools.pairwise(dense):
         if config.execution == "kinematic":
-            world.pose_arm(q)
+            world.pose_arm(q, (q - previous) * rate)
             world.step(1)
         else:
             world.command_joint_positions(q)

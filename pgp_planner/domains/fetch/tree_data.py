@@ -1,0 +1,79 @@
+"""Fetching search trees for the learning step, in the planner core's tree-file format.
+
+Actions are stored as 8-D tokens and observations as flat RGB-D + grasp-bit vectors
+(see types.py), which tree_arrays reads through numpy's __array__ protocol. Definition:
+N trees are the first N planning calls, in (episode seed, step) order, of unguided
+known-class episodes with seeds seed, seed + 1, ..., as pgp_planner.tree_data.collect
+defines them for light-dark; each episode depends only on its seed.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from dataclasses import asdict
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.episode import run_fetch_episode
+from pgp_planner.pomcpow.domain import History
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.pomcpow.search import SearchResult
+from pgp_planner.tree_data.export import tree_arrays, write_tree
+from pgp_planner.tree_data.manifest import Manifest, TreeFile, code_version
+
+DEFINITION = " ".join(__doc__.split("Definition:")[1].split())
+
+
+def fetch_episode_trees(seed: int, options: POMCPOWOptions, n_particles: int,
+                        config: FetchConfig) -> list[dict[str, np.ndarray]]:
+    """Every tree of one unguided episode, as export arrays, in step order."""
+    trees: list[dict[str, np.ndarray]] = []
+
+    def keep(step: int, history: History, result: SearchResult) -> None:
+        trees.append(tree_arrays(history, result, seed))
+
+    run_fetch_episode(seed, options, n_particles=n_particles, config=config, record=True,
+                      on_search=keep)
+    return trees
+
+
+def collect_fetch_trees(out_dir: Path, num_trees: int, options: POMCPOWOptions, *,
+                        seed: int = 0, n_particles: int = 20, workers: int = 1,
+                        config: FetchConfig | None = None) -> Manifest:
+    """Write num_trees tree files and manifest.json into out_dir; return the manifest."""
+    if num_trees <= 0:
+        raise ValueError("num_trees must be positive")
+    config = config or FetchConfig()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    manifest = Manifest(domain={"name": "fetch_known_classes", "config": asdict(config),
+                                "n_particles": n_particles},
+                        options=asdict(options), seed=seed, definition=DEFINITION,
+                        code_version=code_version())
+    run = partial(fetch_episode_trees, options=options, n_particles=n_particles,
+                  config=config)
+    seeds = range(seed, seed + num_trees)
+    if workers <= 1:
+        episodes = map(run, seeds)
+        _write(episodes, out_dir, manifest, num_trees)
+    else:
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            _write(pool.imap(run, seeds), out_dir, manifest, num_trees)
+    manifest.write(out_dir)
+    return manifest
+
+
+def _write(episodes, out_dir: Path, manifest: Manifest, num_trees: int) -> None:
+    for trees in episodes:
+        for arrays in trees[:num_trees - len(manifest.files)]:
+            name = f"tree_{len(manifest.files):06d}.npz"
+            write_tree(out_dir / name, arrays)
+            manifest.files.append(TreeFile(
+                name, int(arrays["episode_seed"]), int(arrays["step"]),
+                len(arrays["success"]), int(arrays["success"].sum()),
+                len(arrays["actions"])))
+        if len(manifest.files) >= num_trees:
+            return

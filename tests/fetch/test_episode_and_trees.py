@@ -1,0 +1,73 @@
+"""An unguided fetching episode succeeds on an easy scene; its trees export and read back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pgp_planner.domains.fetch import (
+    ACTION_TOKEN_SIZE,
+    FetchConfig,
+    FetchDomain,
+    FetchState,
+    image_from_vector,
+    initial_belief,
+    plan_fetch,
+    run_fetch_episode,
+)
+from pgp_planner.domains.fetch.tree_data import collect_fetch_trees
+from pgp_planner.pomcpow.domain import History
+from pgp_planner.tree_data.export import tree_arrays
+from pgp_planner.tree_data.reader import TreeData, TreeDataset
+from tests.fetch.conftest import SCENE_SEED
+
+OBSERVATION_SIZE = 64 * 64 * 4 + 1
+
+
+def test_unguided_episode_fetches_the_hidden_target() -> None:
+    """known_classes seed 3, 8 simulations per step, 10 particles: about 6 s here."""
+    config = FetchConfig()
+    episode = run_fetch_episode(SCENE_SEED, config.search_options(num_simulations=8),
+                                n_particles=10, config=config)
+    assert episode.success and not episode.failed
+    assert episode.rewards[-1] == config.success_reward
+    assert all(r == config.step_reward for r in episode.rewards[:-1])
+    assert episode.steps <= config.horizon
+    assert [a.kind for a in episode.history.actions][-2:] == ["PICK", "PLACE"]
+    assert episode.history.actions[-2].object_index == 0  # the target
+    assert len(episode.history.observations) == episode.steps + 1
+
+
+def test_a_recorded_fetch_search_exports_rgbd_histories(domain: FetchDomain,
+                                                        true_start: FetchState) -> None:
+    belief = initial_belief("known_classes", true_start.objects[1:], 6,
+                            np.random.default_rng(1), joints=true_start.joints, domain=domain)
+    _, o0 = domain.observe(true_start)
+    history = History([o0], [])
+    result = plan_fetch(domain, belief, history,
+                        domain.config.search_options(num_simulations=6, seed=2), record=True)
+    arrays = tree_arrays(history, result, episode_seed=SCENE_SEED)
+    assert arrays["actions"].shape[1] == ACTION_TOKEN_SIZE
+    assert arrays["observations"].shape[1] == OBSERVATION_SIZE
+    assert arrays["prefix_observations"].shape == (1, OBSERVATION_SIZE)
+    assert len(arrays["success"]) == 6
+    trajectory = TreeData(arrays).trajectory(0)
+    assert trajectory.length >= 1 and trajectory.executed_steps == 0
+    image, grasp = image_from_vector(trajectory.observations[0])
+    assert np.allclose(image[..., 3], o0.depth) and not grasp
+    assert np.allclose(image[..., :3] * 255.0, o0.rgb, atol=1e-3)
+    kinds = arrays["actions"][:, 0]
+    assert set(np.unique(kinds)) <= {0.0, 1.0}
+
+
+def test_collect_fetch_trees_writes_a_readable_dataset(tmp_path: Path) -> None:
+    config = FetchConfig(horizon=2)
+    manifest = collect_fetch_trees(tmp_path, 2, config.search_options(num_simulations=3),
+                                   seed=SCENE_SEED, n_particles=4, config=config)
+    assert len(manifest.files) == 2
+    dataset = TreeDataset(tmp_path)
+    assert len(dataset) == 2
+    trajectories = list(dataset.trajectories())
+    assert trajectories and all(t.observations.shape[1] == OBSERVATION_SIZE
+                                for t in trajectories)

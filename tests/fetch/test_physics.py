@@ -1,0 +1,103 @@
+"""The transition is physical: sweeping through an occluder knocks it over (a failure),
+a proper PICK then PLACE on the goal succeeds, and rewards follow SPEC section 4."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pgp_planner.domains.fetch import PICK, PLACE, FetchAction, FetchConfig, FetchDomain, FetchState
+from pgp_planner.domains.fetch.sampling import DOWN
+from pgp_planner.pomcpow.rng import FastRng
+
+
+def _sweep_through(domain: FetchDomain, state: FetchState, index: int) -> FetchAction:
+    """A PICK whose motion drags the cup through object index's top, front to back."""
+    centre = state.objects[index].position
+    top = 0.03  # 1 cm below the top of an 8 cm box
+    waypoints = [centre + np.array(v) for v in ([-0.1, 0.0, 0.2], [-0.1, 0.0, top],
+                                                [0.1, 0.0, top])]
+    joints = [state.joints]
+    for point in waypoints:
+        q = domain.world.inverse_kinematics(point, DOWN, seed=joints[-1])
+        assert q is not None
+        joints.append(q)
+    return FetchAction(PICK, index, waypoints[-1], np.array([0.0, 0.0, 1.0]), np.zeros(3),
+                       0.0, joints[-1], np.array(joints[:-1]))
+
+
+def test_dragging_through_an_occluder_knocks_it_over(domain: FetchDomain,
+                                                     true_start: FetchState) -> None:
+    action = _sweep_through(domain, true_start, 1)
+    domain.show(true_start)
+    assert domain.planner.checker.path_collides(np.vstack([action.path, action.joint_goal]))
+    before = true_start.objects[1].position
+    after, _, reward, terminal = domain.step(true_start, action, FastRng(0))
+    assert terminal and after.failed and not after.succeeded
+    assert reward == domain.config.failure_reward
+    assert np.linalg.norm(after.objects[1].position[:2] - before[:2]) > 0.05
+
+
+def test_pick_then_place_at_the_goal_succeeds(true_start: FetchState) -> None:
+    domain = FetchDomain(FetchConfig(place_cabinet_probability=0.0))
+    try:
+        rng = FastRng(3)
+        pick = domain.sample_pick(true_start, rng, 0)
+        held, observation, reward, terminal = domain.step(true_start, pick, rng)
+        assert held.held == 0 and observation.grasp_contact and not terminal
+        assert reward == domain.config.step_reward
+        assert held.objects[0].position[2] > true_start.objects[0].position[2] + 0.05
+        for other in (1, 2):  # the occluders did not move
+            assert np.allclose(held.objects[other].position, true_start.objects[other].position,
+                               atol=2e-3)
+        place = domain.sample_action(held, rng)
+        assert place is not None and place.kind == PLACE
+        done, observation, reward, terminal = domain.step(held, place, rng)
+        assert terminal and done.succeeded and not done.failed
+        assert reward == domain.config.success_reward and not observation.grasp_contact
+        assert done.held == -1
+        assert np.allclose(done.objects[0].position[:2], place.place_position[:2], atol=0.01)
+        # A non-target on the goal is a failure.
+        pick_box = domain.sample_pick(true_start, rng, 1)
+        held_box, *_ = domain.step(true_start, pick_box, rng)
+        place_box = domain.sample_action(held_box, rng)
+        dropped, _, reward, terminal = domain.step(held_box, place_box, rng)
+        assert terminal and dropped.failed and reward == domain.config.failure_reward
+    finally:
+        domain.close()
+
+
+def test_inapplicable_actions_fail_and_states_round_trip(domain: FetchDomain,
+                                                         true_start: FetchState) -> None:
+    rng = FastRng(1)
+    pick = domain.sample_pick(true_start, rng, 2)
+    held, *_ = domain.step(true_start, pick, rng)
+    again, _, reward, terminal = domain.step(held, pick, rng)  # PICK while holding
+    assert terminal and again.failed and reward == domain.config.failure_reward
+    place = domain.sample_action(held, rng)
+    _, _, reward, terminal = domain.step(true_start, place, rng)  # PLACE holding nothing
+    assert terminal and reward == domain.config.failure_reward
+    # The same (s, a) gives the same s' whatever ran before (states are plain values), up
+    # to the constraint solver's caches on the held object.
+    first, *_ = domain.step(true_start, pick, rng)
+    domain.step(held, place, rng)
+    second, *_ = domain.step(true_start, pick, rng)
+    for a, b in zip(first.objects, second.objects, strict=True):
+        assert np.allclose(a.position, b.position, atol=1e-3)
+    assert np.allclose(first.joints, second.joints)
+
+
+@pytest.mark.parametrize("execution", ["kinematic", "dynamic"])
+def test_both_execution_modes_carry_the_target(execution: str,
+                                               true_start: FetchState) -> None:
+    domain = FetchDomain(FetchConfig(execution=execution))
+    try:
+        rng = FastRng(4)
+        pick = domain.sample_pick(true_start, rng, 0)
+        held, *_ = domain.step(true_start, pick, rng)
+        assert held.held == 0 and not held.terminal
+        tip, _ = domain.world.tool_pose(held.joints)
+        assert tip[2] == pytest.approx(pick.contact_point[2] + domain.config.approach_distance,
+                                       abs=0.01)
+    finally:
+        domain.close()
