@@ -1,0 +1,212 @@
+"""Root-parallel POMCPOW: several worker processes search one belief and merge at the root.
+
+Actions are continuous, so two independent trees never share a root action. Here the
+parent draws the root's action set up-front from one seed (as many as progressive
+widening can admit with a worker's budget) and every worker's proposal hands these out,
+in order, whenever its root widens; below the root each worker samples freely. Root
+children therefore line up by index across workers, and merging is exact: visits and
+value sums add, Q = sum / visits, argmax over the merged Qs. Each worker owns its domain
+(for fetching: its own PyBullet client), built once by a picklable factory in a spawned
+process. Given a seed, the result does not depend on scheduling: budgets, worker seeds
+and the root set are fixed before the workers start, and results merge in worker order.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pgp_planner.pomcpow.domain import Action, Domain, History, ParticleBelief, State
+from pgp_planner.pomcpow.errors import NoFeasibleActionError
+from pgp_planner.pomcpow.hooks import ActionProposal, LeafEvaluator, RandomProposal
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_planner.pomcpow.search import POMCPOW, RootChild, SearchResult
+from pgp_planner.pomcpow.tree import ROOT, SearchTree
+
+DomainFactory = Callable[[], Domain]
+ProposalFactory = Callable[[Domain], ActionProposal]
+EvaluatorFactory = Callable[[Domain], LeafEvaluator]
+
+
+@dataclass(frozen=True)
+class ParallelOptions:
+    """Knobs of the parallel search."""
+
+    workers: int = 2
+    """Worker processes (one domain each)."""
+    root_draw_tries: int = 3
+    """Proposal calls per root action before the draw gives up on it."""
+
+
+class SharedRootProposal:
+    """At the root, the next action of a fixed list; below it, the inner proposal."""
+
+    def __init__(self, root_actions: list[Action], inner: ActionProposal) -> None:
+        self.root_actions = root_actions
+        self.inner = inner
+
+    def propose(self, tree: SearchTree, belief_node: int, state: State,
+                rng: FastRng) -> Action | None:
+        if belief_node != ROOT:
+            return self.inner.propose(tree, belief_node, state, rng)
+        index = len(tree.b_children[ROOT])
+        return self.root_actions[index] if index < len(self.root_actions) else None
+
+
+@dataclass(frozen=True)
+class _WorkerResult:
+    visits: np.ndarray
+    value_sums: np.ndarray
+    simulations: int
+    max_depth: int
+    belief_nodes: int
+    action_nodes: int
+    stop_reason: str
+
+
+_worker: dict[str, object] = {}
+
+
+def _initialise(domain_factory: DomainFactory, proposal_factory: ProposalFactory | None,
+                evaluator_factory: EvaluatorFactory | None) -> None:
+    domain = domain_factory()
+    _worker["domain"] = domain
+    _worker["proposal"] = (proposal_factory or RandomProposal)(domain)
+    _worker["evaluator"] = evaluator_factory(domain) if evaluator_factory else None
+
+
+def _search(belief: ParticleBelief, history: History | None, root_actions: list[Action],
+            options: POMCPOWOptions, seed: int, num_simulations: int,
+            max_depth: int | None, deadline: float | None) -> _WorkerResult:
+    """One worker's share: a search whose root actions are the shared list."""
+    domain = _worker["domain"]
+    proposal = SharedRootProposal(root_actions, _worker["proposal"])  # type: ignore[arg-type]
+    planner = POMCPOW(domain, options, proposal, _worker["evaluator"])  # type: ignore[arg-type]
+    result = planner.search(belief, history, seed=seed, num_simulations=num_simulations,
+                            max_depth=max_depth, deadline=deadline)
+    tree = result.tree
+    children = tree.b_children[ROOT]
+    visits = np.zeros(len(root_actions), dtype=np.int64)
+    sums = np.zeros(len(root_actions))
+    visits[:len(children)] = tree.a_visits[children]
+    sums[:len(children)] = tree.a_value_sum[children]
+    return _WorkerResult(visits, sums, result.simulations, result.max_depth,
+                         result.belief_nodes, result.action_nodes, result.stop_reason)
+
+
+def worker_seed(seed: int, worker: int) -> int:
+    """The search seed of one worker, distinct per (seed, worker)."""
+    return int(np.random.SeedSequence([seed, worker]).generate_state(1)[0])
+
+
+class ParallelPOMCPOW:
+    """Root-parallel search over a pool of worker processes (use as a context manager)."""
+
+    def __init__(self, domain_factory: DomainFactory, options: POMCPOWOptions | None = None,
+                 parallel: ParallelOptions | None = None,
+                 proposal_factory: ProposalFactory | None = None,
+                 evaluator_factory: EvaluatorFactory | None = None) -> None:
+        self.options = options or POMCPOWOptions()
+        self.parallel = parallel or ParallelOptions()
+        self._domain_factory = domain_factory
+        self._proposal_factory = proposal_factory or RandomProposal
+        self._domain: Domain | None = None
+        self._pool = multiprocessing.get_context("spawn").Pool(
+            self.parallel.workers, initializer=_initialise,
+            initargs=(domain_factory, proposal_factory, evaluator_factory))
+
+    def __enter__(self) -> ParallelPOMCPOW:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop the workers (and close this process's domain if it has a close())."""
+        self._pool.terminate()
+        self._pool.join()
+        close = getattr(self._domain, "close", None)
+        if close is not None:
+            close()
+
+    def budgets(self, num_simulations: int) -> list[int]:
+        """Simulations per worker (the remainder goes to the first workers)."""
+        workers = self.parallel.workers
+        share, extra = divmod(num_simulations, workers)
+        return [share + (1 if w < extra else 0) for w in range(workers)]
+
+    def root_actions(self, belief: ParticleBelief, history: History | None, seed: int,
+                     count: int) -> list[Action]:
+        """count root actions from one seed, each proposed for a particle drawn by weight."""
+        if self._domain is None:
+            self._domain = self._domain_factory()
+        domain = self._domain
+        proposal = self._proposal_factory(domain)
+        tree = SearchTree(history)
+        rng = FastRng([seed, 7])
+        states = domain.belief_states(belief)
+        assert belief.weights is not None
+        weights = belief.weights.tolist()
+        actions: list[Action] = []
+        for _ in range(count * self.parallel.root_draw_tries):
+            if len(actions) == count:
+                break
+            state = states[rng.weighted_index(weights)]
+            action = proposal.propose(tree, ROOT, state, rng)
+            if action is not None:
+                actions.append(action)
+        if not actions:
+            raise NoFeasibleActionError("the proposal gave no root action")
+        return actions
+
+    def search(self, belief: ParticleBelief, history: History | None = None, *,
+               seed: int | None = None, num_simulations: int | None = None,
+               max_depth: int | None = None, deadline: float | None = None) -> SearchResult:
+        """Plan one action; deadline is an absolute time.monotonic() value. The result's
+        tree holds the merged root level only (the workers' trees stay in the workers)."""
+        opts = self.options
+        seed = opts.seed if seed is None else seed
+        start = time.monotonic()
+        if deadline is None and opts.deadline_s is not None:
+            deadline = start + opts.deadline_s
+        budgets = [b for b in self.budgets(num_simulations or opts.num_simulations) if b > 0]
+        count = math.floor(opts.k_action * max(budgets) ** opts.alpha_action) + 1
+        actions = self.root_actions(belief, history, seed, count)
+        jobs = [
+            self._pool.apply_async(_search, (belief, history, actions, opts,
+                                             worker_seed(seed, w), budget, max_depth,
+                                             deadline))
+            for w, budget in enumerate(budgets)
+        ]
+        results: list[_WorkerResult] = [job.get() for job in jobs]
+        return _merge(actions, results, history, time.monotonic() - start)
+
+
+def _merge(actions: list[Action], results: list[_WorkerResult], history: History | None,
+           elapsed: float) -> SearchResult:
+    """One SearchResult from the workers' root statistics."""
+    visits = np.sum([r.visits for r in results], axis=0)
+    sums = np.sum([r.value_sums for r in results], axis=0)
+    tree = SearchTree(history)
+    simulations = sum(r.simulations for r in results)
+    tree.b_visits[ROOT] = simulations
+    children = []
+    for action, n, total in zip(actions, visits, sums, strict=True):
+        if n == 0:
+            continue
+        node = tree.add_action(ROOT, action)
+        tree.a_visits[node], tree.a_value_sum[node] = n, total
+        children.append(RootChild(action, tree.q(node), int(n)))
+    best = max(children, key=lambda c: c.q)
+    reasons = {r.stop_reason for r in results}
+    stop_reason = "budget" if reasons == {"budget"} else sorted(reasons - {"budget"})[0]
+    return SearchResult(best.action, best.q, children, simulations, elapsed,
+                        max(r.max_depth for r in results),
+                        sum(r.belief_nodes for r in results),
+                        sum(r.action_nodes for r in results), stop_reason, tree)
