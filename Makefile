@@ -35,6 +35,7 @@ $(STAMPS)/venv: requirements.txt requirements-ros.txt requirements-python.txt $(
 
 $(STAMPS)/interfaces: $(STAMPS)/venv $(INTERFACE_FILES)
 	@echo "[setup] building $(INTERFACES) into $(VENV)"
+	@mkdir -p $(dir $(BUILD))
 	@prefix=$$(cd $(VENV) && pwd); \
 	PATH="$$prefix/bin:$$PATH" AMENT_PREFIX_PATH="$$prefix" CMAKE_PREFIX_PATH="$$prefix" \
 	  cmake -S $(INTERFACES) -B $(BUILD) -DCMAKE_INSTALL_PREFIX="$$prefix" \
