@@ -18,6 +18,7 @@ from pgp_planner.evaluation_backends import BACKENDS, run_jobs
 from pgp_planner.learning.episodes import UNGUIDED
 from pgp_planner.learning.experiment import (
     grid_jobs,
+    read_csv,
     run_task,
     summarise_rows,
     tasks_for,
@@ -36,7 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="training seeds")
     parser.add_argument("--models", type=Path, default=Path("runs/models"),
                         help="holds <method>_<trees>_s<seed>/{value,policy}.pt")
-    parser.add_argument("--episodes", type=int, default=50, help="per job")
+    parser.add_argument("--episodes", type=int, default=50, help="per job (0: only --merge)")
     parser.add_argument("--first-seed", type=int, default=0, help="first episode seed")
     parser.add_argument("--simulations", type=int, default=100)
     parser.add_argument("--wave-size", type=int, default=8,
@@ -46,12 +47,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--address", help="Ray cluster address (default: a local instance)")
     parser.add_argument("--out", type=Path, default=Path("runs/eval_guided"))
     parser.add_argument("--figure", type=Path, help="default: <out>/data_size.png")
+    parser.add_argument("--merge", type=Path, nargs="*", default=[],
+                        help="episodes.csv files of earlier runs to summarise with these")
     args = parser.parse_args(argv)
-    jobs = grid_jobs(args.methods, args.trees, args.seeds, args.models)
+    jobs = grid_jobs(args.methods, args.trees, args.seeds, args.models) if args.episodes else []
     tasks = tasks_for(jobs, args.episodes, args.first_seed, args.simulations, args.wave_size)
     start = time.monotonic()
     rows = list(tqdm(run_jobs(run_task, tasks, args.backend, args.workers, args.address),
                      total=len(tasks), unit="episode"))
+    rows += [row for path in args.merge for row in read_csv(path)]
     summary = summarise_rows(rows)
     write_csv(args.out / "episodes.csv", rows)
     write_csv(args.out / "summary.csv", summary)

@@ -94,6 +94,12 @@ def write_csv(path: Path, rows: list[dict[str, object]]) -> None:
         writer.writerows(rows)
 
 
+def read_csv(path: Path) -> list[dict[str, object]]:
+    """Rows of an episodes.csv written by write_csv."""
+    with Path(path).open(newline="") as file:
+        return list(csv.DictReader(file))
+
+
 def _cells(interval: Interval | None) -> list[float]:
     return [np.nan] * 3 if interval is None else [interval.estimate, interval.low,
                                                    interval.high]

@@ -4,6 +4,7 @@ called, a value that prefers a region changes the chosen action, the CVAE propos
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from pgp_planner.domains.light_dark import LightDark, LightDarkConfig
@@ -89,3 +90,17 @@ def test_waves_batch_the_leaves_and_the_cvae_proposes() -> None:
         actions = np.array([c.action for c in result.root_children])
         assert np.linalg.norm(actions.mean(0) - [1.5, 0.0]) < 0.4  # imitated, not random
     assert counts[8] * 4 < counts[1]  # up to 8 leaves per forward pass
+
+
+@pytest.mark.slow
+def test_waves_leave_the_root_value_unchanged_in_expectation() -> None:
+    """Over many seeded searches the root value with wave_size 8 matches wave_size 1
+    within a 99% interval of the difference (the fast test above runs the same code)."""
+    value = _trained_value(1.0)
+    runs = {}
+    for wave in (1, 8):
+        runs[wave] = np.array([_search(NetworkGuide(value, None, RandomProposal(DOMAIN)),
+                                       seed, wave=wave, sims=80).value for seed in range(60)])
+    diff = runs[8].mean() - runs[1].mean()
+    se = np.sqrt(runs[8].var(ddof=1) / 60 + runs[1].var(ddof=1) / 60)
+    assert abs(diff) < 2.6 * se + 1e-9

@@ -1,0 +1,74 @@
+"""The whole pipeline on real (tiny) search trees: collect, train CLI, guided evaluation
+CLI with CSV and figures, value map, and the summary statistics."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from pgp_planner.cli import evaluate_guided, plot_value_map, train
+from pgp_planner.evaluation_backends import run_jobs
+from pgp_planner.learning.checkpoint import load_checkpoint
+from pgp_planner.learning.experiment import summarise_rows
+from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.stats import wilson_interval
+from pgp_planner.tree_data.collect import collect_trees
+from tests.learning.helpers import single_threaded
+
+single_threaded()
+TINY_FLAGS = ["--width", "16", "--layers", "1", "--feedforward", "32", "--value-steps", "4",
+              "--policy-steps", "4", "--eval-every", "2", "--eval-size", "64",
+              "--value-batch", "16", "--policy-batch", "8", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def trees(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("trees")
+    collect_trees(out, 12, POMCPOWOptions(num_simulations=60), seed=1, progress=False)
+    return out
+
+
+def test_train_evaluate_and_plot_end_to_end(trees: Path, tmp_path: Path) -> None:
+    models = tmp_path / "models"
+    for method in ("pgp", "igp"):
+        train.main(["--data", str(trees), "--trees", "12", "--method", method, "--seed", "0",
+                    "--out", str(models / f"{method}_12_s0"), "--log-dir",
+                    str(tmp_path / "tb" / method), *TINY_FLAGS])
+    value, meta = load_checkpoint(models / "pgp_12_s0" / "value.pt")
+    assert value.config.encoder.width == 16
+    assert meta["data"]["trees"] == 12 and meta["data"]["directory"] == str(trees)
+    assert meta["training"]["config"]["batch_size"] == 16 and meta["seed"] == 0
+    assert any((tmp_path / "tb" / "pgp" / "value").iterdir())  # TensorBoard events
+    out = tmp_path / "eval"
+    evaluate_guided.main(["--methods", "unguided", "pgp", "igp", "--trees", "12", "--seeds",
+                          "0", "--models", str(models), "--episodes", "1", "--simulations",
+                          "8", "--workers", "1", "--out", str(out)])
+    with (out / "episodes.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    assert len(rows) == 3 and {r["method"] for r in rows} == {"unguided", "pgp", "igp"}
+    assert all(float(r["planning_time_s"]) > 0 and int(r["steps"]) >= 1 for r in rows)
+    with (out / "summary.csv").open() as file:
+        assert len(list(csv.DictReader(file))) == 3
+    assert (out / "data_size.png").stat().st_size > 1000
+    figure = tmp_path / "map.png"
+    plot_value_map.main(["--models", str(models), "--methods", "pgp", "igp", "--trees", "12",
+                         "--out", str(figure)])
+    assert figure.stat().st_size > 1000
+
+
+def test_summary_pools_training_seeds_with_wilson_intervals() -> None:
+    rows = [{"method": "pgp", "trees": 10, "train_seed": s, "success": int(i < 3),
+             "steps": 10 + i, "planning_time_s": 0.01} for s in (0, 1) for i in range(5)]
+    (summary,) = summarise_rows(rows)
+    expected = wilson_interval(6, 10)
+    assert summary["episodes"] == 10 and summary["train_seeds"] == 2
+    assert summary["success"] == expected.estimate and summary["success_low"] == expected.low
+    assert summary["steps"] == pytest.approx(11.0)  # successes only: 10, 11, 12 twice
+
+
+def test_backends_keep_item_order() -> None:
+    assert list(run_jobs(abs, [-3, 2, -1], "local", workers=1)) == [3, 2, 1]
+    with pytest.raises(ValueError):
+        run_jobs(abs, [1], "nowhere")
