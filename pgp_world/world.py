@@ -183,11 +183,6 @@ class World:
         self._update_lookup()
         self.scenario, self.seed, self.sim_time = None, None, 0.0
 
-    @property
-    def objects(self) -> tuple[SceneObject, ...]:
-        """The scene objects, by object index."""
-        return self._objects
-
     def set_object_pose(self, index: int, position: np.ndarray, orientation: np.ndarray) -> None:
         """Teleport object `index` to a pose, at rest (for tests and generative models)."""
         pose = (np.asarray(position, dtype=float), np.asarray(orientation, dtype=float))
