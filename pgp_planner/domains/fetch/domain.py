@@ -6,6 +6,8 @@ no noise of its own: s' depends on (s, a), up to about 0.1 mm on a held object f
 constraint solver's caches (tests/fetch/test_physics.py), so a search is reproducible
 from a fresh domain and a seed; the randomness is in sampling actions and particles.
 Each generated state carries its rendered cloud, so Z(o | s, a, s') costs one Chamfer.
+Steps and action samples begin with a checkpoint(), so a cancel or deadline stops a
+search within one of them (tens of milliseconds) rather than one whole simulation.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pgp_planner.domains.fetch.scene import SceneKey, ensure_scene, load_state
 from pgp_planner.domains.fetch.transition import applicable, execute, failed_state
 from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
 from pgp_planner.pomcpow.domain import ParticleBelief
+from pgp_planner.pomcpow.interrupt import checkpoint
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.config import WorldConfig
 from pgp_world.motion import MotionPlanner
@@ -56,6 +59,7 @@ class FetchDomain:
     def step(self, state: FetchState, action: FetchAction,
              rng: FastRng) -> tuple[FetchState, FetchObservation, float, bool]:
         """Execute action from state in the World: (s', o, r, terminal)."""
+        checkpoint()
         self.show(state)
         if applicable(state, action):
             next_state = execute(self.world, state, action, self.config)
@@ -93,6 +97,7 @@ class FetchDomain:
     def sample_action(self, state: FetchState, rng: FastRng) -> FetchAction | None:
         """PICK when the cup is free, else PLACE of the held object; None if no sample
         passes the tests."""
+        checkpoint()
         self.show(state)
         if state.held < 0:
             return sample_pick(self.world, self.planner, state, rng, self.config)
