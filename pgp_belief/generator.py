@@ -1,0 +1,168 @@
+"""The belief generator (appendix D): sample N_shape class labels per detected object from
+p(c | o), N_pose poses per label from p(q | c, o), and keep N_particle combinations that
+pass every rejection test (check_particle):
+- no collision between objects, nor with the cabinet (touching within `tolerance` is
+  allowed; poses are snapped onto the middle shelf, the domain's upright states);
+- every object's top face holds the 1 cm suction cup somewhere (fetch domain's ray test);
+- no target class on an object that looks green, and no box class on one that looks red.
+When no detection looks red, the target is hidden (as every episode starts): each particle
+also gets a tool, class uniform over the tools, drawn where scenes put targets and rejected
+unless collision-free, graspable and invisible to the camera. Objects are ordered as the
+evidence (left to right in the image), the hidden target last.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as p
+
+from pgp_belief.hypotheses import ObjectEvidence
+from pgp_perception.classes import CLASSES, TARGET_CLASSES
+from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.domains.fetch.sampling import contact_on_top
+from pgp_planner.domains.fetch.types import FetchState, ObjectPose
+from pgp_world.config import CameraConfig
+from pgp_world.fixtures import SHELF_TOP
+from pgp_world.scene_generation import TARGET_REGION
+from pgp_world.world import REST_POSITIONS
+
+
+class BeliefGenerationError(RuntimeError):
+    """No particle passed the rejection tests within the allowed draws."""
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    n_shape: int = 8
+    """Class labels drawn per object from p(c | o)."""
+    n_pose: int = 4
+    """Poses drawn per label from the object's pose samples of that class."""
+    n_particles: int = 32
+    max_draws: int = 2000
+    """Combinations tried before giving up."""
+    tolerance: float = 0.001
+    """Penetration (m) still counted as touching, not colliding."""
+    grasp_grid: int = 5
+    """Top-face cup positions tried per object (grid^2)."""
+    hidden_target: bool = True
+    camera: CameraConfig = field(default_factory=lambda: CameraConfig(width=160, height=120))
+    """The real camera's pose and field of view at half resolution, for the hidden-target
+    test (a sliver under 2 px of the real image can pass as hidden)."""
+
+
+def object_pose(class_index: int, position: np.ndarray, yaw: float) -> ObjectPose:
+    """The upright pose of a perceived class, standing on the middle shelf."""
+    c = CLASSES[class_index]
+    size = np.array(c.world_class.size)
+    snapped = np.array([position[0], position[1], SHELF_TOP + size[2] / 2])
+    return ObjectPose(c.world_class.name, c.is_target, snapped,
+                      float(np.angle(np.exp(1j * yaw))), size)
+
+
+def check_particle(domain: FetchDomain, state: FetchState, looks_red: Sequence[bool | None],
+                   config: GeneratorConfig) -> list[str]:
+    """Reasons the particle breaks a rejection test (empty = accepted); looks_red per object
+    (None: no colour evidence, e.g. the hidden target)."""
+    domain.show(state)
+    world, client = domain.world, domain.world.client
+    reasons = []
+    for i, (o, red) in enumerate(zip(state.objects, looks_red, strict=True)):
+        if red is not None and o.is_target != red:
+            reasons.append(f"object {i}: {'target' if o.is_target else 'box'} class on a "
+                           f"{'red' if red else 'green'} object")
+    bodies = world.object_ids
+    fixtures = world.fixtures
+    statics = [*fixtures.walls.values(), *fixtures.shelves.values()]
+    for i, a in enumerate(bodies):
+        for b in [*bodies[i + 1:], *statics]:
+            points = p.getClosestPoints(a, b, 0.0, physicsClientId=client)
+            if any(pt[8] < -config.tolerance for pt in points):
+                reasons.append(f"object {i} collides with body {b}")
+    for i, o in enumerate(state.objects):
+        if not has_grasp(domain, i, o, config):
+            reasons.append(f"object {i}: no top-face suction grasp")
+    return reasons
+
+
+def has_grasp(domain: FetchDomain, index: int, pose: ObjectPose,
+              config: GeneratorConfig) -> bool:
+    """Whether the cup fits on the object's top face at some grid point (world shows it)."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    top = float(pose.position[2] + pose.size[2] / 2)
+    for fx in np.linspace(-0.4, 0.4, config.grasp_grid):
+        for fy in np.linspace(-0.4, 0.4, config.grasp_grid):
+            lx, ly = fx * pose.size[0], fy * pose.size[1]
+            xy = pose.position[:2] + np.array([c * lx - s * ly, s * lx + c * ly])
+            if contact_on_top(domain.world, index, xy, top, domain.config) is not None:
+                return True
+    return False
+
+
+class BeliefGenerator:
+    """Draws rejection-tested particles from perception evidence on a FetchDomain's World."""
+
+    def __init__(self, domain: FetchDomain, config: GeneratorConfig | None = None) -> None:
+        self.domain, self.config = domain, config or GeneratorConfig()
+
+    def _draw_object(self, evidence: ObjectEvidence, rng: np.random.Generator
+                     ) -> ObjectPose | None:
+        probs = evidence.probabilities / evidence.probabilities.sum()
+        label = int(rng.choice(len(probs), p=probs))
+        samples = [s for s in evidence.poses if s.class_index == label]
+        if not samples:
+            return None
+        weights = np.array([s.weight for s in samples], dtype=float)
+        pick = samples[int(rng.choice(len(samples), p=weights / weights.sum()))]
+        return object_pose(label, pick.position, pick.yaw)
+
+    def _candidates(self, evidence: ObjectEvidence, rng: np.random.Generator
+                    ) -> list[ObjectPose]:
+        """N_shape labels x N_pose poses of one object."""
+        out = []
+        for _ in range(self.config.n_shape):
+            for _ in range(self.config.n_pose):
+                pose = self._draw_object(evidence, rng)
+                if pose is not None:
+                    out.append(pose)
+        return out
+
+    def _hidden_target(self, rng: np.random.Generator) -> ObjectPose:
+        region = TARGET_REGION
+        xy = np.asarray(region.center) + rng.uniform(-1.0, 1.0, 2) * region.half_extent
+        return object_pose(int(rng.choice(TARGET_CLASSES)), np.array([*xy, 0.0]),
+                           float(rng.uniform(-np.pi, np.pi)))
+
+    def generate(self, evidence: Sequence[ObjectEvidence], rng: np.random.Generator,
+                 joints: np.ndarray | None = None, count: int | None = None
+                 ) -> list[FetchState]:
+        """count (default n_particles) accepted particles, nothing held."""
+        cfg = self.config
+        count = cfg.n_particles if count is None else count
+        joints = REST_POSITIONS.copy() if joints is None else np.asarray(joints, dtype=float)
+        candidates = [self._candidates(e, rng) for e in evidence]
+        if any(not c for c in candidates):
+            raise BeliefGenerationError("an object has no pose samples for its classes")
+        hidden = cfg.hidden_target and not any(e.looks_red for e in evidence)
+        roles = [e.looks_red for e in evidence] + ([None] if hidden else [])
+        particles: list[FetchState] = []
+        for _ in range(cfg.max_draws):
+            objects = [c[int(rng.integers(len(c)))] for c in candidates]
+            if hidden:
+                objects.append(self._hidden_target(rng))
+            state = FetchState(tuple(objects), -1, joints)
+            if hidden:
+                self.domain.show(state)
+                seen = self.domain.world.capture(cfg.camera).segmentation
+                if np.any(seen == len(objects) - 1):
+                    continue
+            if check_particle(self.domain, state, roles, cfg):
+                continue
+            particles.append(self.domain.observe(state)[0])
+            if len(particles) == count:
+                return particles
+        raise BeliefGenerationError(
+            f"{len(particles)} of {count} particles passed in {cfg.max_draws} draws")

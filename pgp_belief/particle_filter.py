@@ -1,0 +1,179 @@
+"""The particle-filter update after an executed action (SPEC section 4).
+
+Each particle is re-simulated in the fetch domain's physics: the arm is put at the
+action's approach pose (2 cm behind the contact / above the release, the straight
+descent the executor ends with), then the domain's own step descends to the joint goal,
+switches suction, retreats and settles, so particles where the cup lands on another
+object, or where the held object is dropped elsewhere, diverge. The transit motion before
+the approach is not replayed: the executor planned it collision-free. Weights are a
+Gaussian on the Chamfer distance between the observed and the particle's rendered object
+clouds (both through observation.foreground_cloud) times the grasp-bit agreement, in log
+space; then systematic resampling. Particle deprivation (effective sample size below
+min_ess_fraction, or even the best particle farther than deprivation_distance) replaces a
+share of the particles (all when none is consistent) with fresh ones from the belief
+generator on the latest perception, never from ground truth; the result says so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pgp_belief.generator import BeliefGenerationError, BeliefGenerator
+from pgp_belief.hypotheses import ObjectEvidence
+from pgp_belief.observation import CloudConfig, foreground_cloud
+from pgp_perception.geometry import CameraModel
+from pgp_planner.domains.fetch.observation import chamfer
+from pgp_planner.domains.fetch.transition import read_state
+from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_world.config import CameraConfig
+
+
+@dataclass(frozen=True)
+class ExecutedAction:
+    """A PICK or PLACE as executed (world frame), with the IK goal the executor reached."""
+
+    kind: str
+    object_index: int
+    contact_point: np.ndarray
+    contact_normal: np.ndarray
+    place_position: np.ndarray
+    place_dyaw: float
+    joint_goal: np.ndarray
+
+
+@dataclass(frozen=True)
+class ObservedFrame:
+    rgb: np.ndarray
+    depth: np.ndarray
+    grasp_contact: bool
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    chamfer_sigma: float = 0.01
+    empty_distance: float = 0.1
+    approach_distance: float = 0.02
+    render: CameraConfig = field(default_factory=lambda: CameraConfig(width=80, height=60))
+    """Camera the particles are rendered with (same pose as the real one, fewer pixels)."""
+    cloud: CloudConfig = field(default_factory=CloudConfig)
+    min_ess_fraction: float = 0.1
+    deprivation_distance: float = 0.03
+    reinvigorate_fraction: float = 0.25
+
+
+@dataclass(frozen=True)
+class FilterResult:
+    particles: list[FetchState]
+    weights: np.ndarray
+    reinvigorated: bool
+    log_likelihoods: np.ndarray
+    """Of the propagated particles, before resampling."""
+
+
+def systematic_resample(weights: np.ndarray, count: int, rng: np.random.Generator
+                        ) -> np.ndarray:
+    """count indices drawn with one uniform offset (low-variance resampling)."""
+    positions = (rng.random() + np.arange(count)) / count
+    cumulative = np.cumsum(weights / weights.sum())
+    cumulative[-1] = 1.0
+    return np.searchsorted(cumulative, positions)
+
+
+class ParticleFilter:
+    def __init__(self, generator: BeliefGenerator, camera: CameraModel,
+                 config: FilterConfig | None = None) -> None:
+        self.generator, self.domain = generator, generator.domain
+        self.camera, self.config = camera, config or FilterConfig()
+        self._render_camera = CameraModel.from_world_camera(self.config.render)
+
+    def particle_cloud(self) -> np.ndarray:
+        """The foreground cloud of what the domain's World shows now."""
+        image = self.domain.world.capture(self.config.render)
+        return foreground_cloud(image.rgb, image.depth, self._render_camera,
+                                self.config.cloud, stride=1)
+
+    def propagate(self, state: FetchState, action: ExecutedAction, seed: int) -> FetchState:
+        """The particle after the action, by the domain's physics."""
+        world = self.domain.world
+        self.domain.show(state)
+        tip, orientation = world.tool_pose(action.joint_goal)
+        above = tip + np.array([0.0, 0.0, self.config.approach_distance])
+        approach = world.inverse_kinematics(above, orientation, seed=action.joint_goal)
+        approach = action.joint_goal if approach is None else approach
+        world.set_joint_positions(approach)
+        start = read_state(world, state, self.domain.config)
+        fetch_action = FetchAction(action.kind, action.object_index if action.kind == PICK
+                                   else -1, action.contact_point, action.contact_normal,
+                                   action.place_position, action.place_dyaw,
+                                   np.asarray(action.joint_goal, dtype=float), approach[None])
+        next_state, _, _, _ = self.domain.step(start, fetch_action, FastRng(seed))
+        return next_state
+
+    def log_likelihood(self, state: FetchState, observed: np.ndarray,
+                       grasp_contact: bool) -> tuple[float, float]:
+        """(log Z(o | s'), Chamfer distance) for the state the World shows now."""
+        distance = chamfer(observed, self.particle_cloud(), self.config.empty_distance)
+        if grasp_contact != (state.held >= 0) or state.terminal:
+            return -math.inf, distance
+        return -(distance**2) / (2 * self.config.chamfer_sigma**2), distance
+
+    def update(self, particles: Sequence[FetchState], weights: np.ndarray,
+               action: ExecutedAction, frame: ObservedFrame,
+               evidence: Sequence[ObjectEvidence], rng: np.random.Generator) -> FilterResult:
+        """The posterior; `evidence` is the latest perception, used only to reinvigorate."""
+        cfg = self.config
+        observed = foreground_cloud(frame.rgb, frame.depth, self.camera, cfg.cloud)
+        moved, logs, distances = [], [], []
+        for state in particles:
+            moved.append(self.propagate(state, action, int(rng.integers(2**31))))
+            log, distance = self.log_likelihood(moved[-1], observed, frame.grasp_contact)
+            logs.append(log)
+            distances.append(distance)
+        logs_arr = np.asarray(logs) + np.log(np.maximum(np.asarray(weights, float), 1e-300))
+        n = len(moved)
+        finite = np.isfinite(logs_arr)
+        if finite.any():
+            w = np.exp(logs_arr - logs_arr[finite].max())
+            w /= w.sum()
+            ess = 1.0 / float(np.sum(w**2))
+            best = float(np.min(np.asarray(distances)[finite]))
+            deprived = ess < cfg.min_ess_fraction * n or best > cfg.deprivation_distance
+            kept = systematic_resample(w, n, rng)
+        else:
+            deprived, kept = True, np.zeros(0, dtype=int)
+        states = [moved[i] for i in kept]
+        if deprived:
+            fresh_count = n if not finite.any() else max(1, round(cfg.reinvigorate_fraction * n))
+            try:
+                fresh = self._fresh(evidence, moved, logs_arr, frame, fresh_count, rng)
+            except BeliefGenerationError:
+                fresh = []
+            if fresh:
+                states = states[: n - len(fresh)] + fresh
+            deprived = bool(fresh)
+        if not states:
+            raise BeliefGenerationError("no particle agrees with the observation and "
+                                        "perception gave none")
+        return FilterResult(states, np.full(len(states), 1.0 / len(states)), deprived,
+                            np.asarray(logs))
+
+    def _fresh(self, evidence: Sequence[ObjectEvidence], moved: list[FetchState],
+               logs: np.ndarray, frame: ObservedFrame, count: int,
+               rng: np.random.Generator) -> list[FetchState]:
+        """New particles from perception; when the cup holds something, the held object
+        and the arm come from the best propagated particle that holds one."""
+        if not frame.grasp_contact:
+            return self.generator.generate(evidence, rng, moved[0].joints, count)
+        holders = [i for i, s in enumerate(moved) if s.held >= 0]
+        if not holders:
+            return []
+        best = moved[max(holders, key=lambda i: logs[i])]
+        held = best.objects[best.held]
+        shelf = self.generator.generate(evidence, rng, best.joints, count)
+        return [self.domain.observe(FetchState((*s.objects, held), len(s.objects),
+                                               best.joints))[0] for s in shelf]

@@ -1,0 +1,1 @@
+"""Command-line entry points of perception: each only parses arguments and calls the core."""

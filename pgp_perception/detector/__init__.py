@@ -1,0 +1,1 @@
+"""Mask R-CNN with Monte-Carlo dropout in the box head, trained from scratch."""

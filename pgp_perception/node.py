@@ -1,0 +1,152 @@
+"""pgp_perception node: RGB-D frames in, DetectionArray (world-frame pose samples) and an
+overlay image out.
+
+Subscribes /camera/color/image_raw (rgb8), /camera/depth/image_raw (32FC1) and
+/camera/camera_info; a colour and a depth image with the same stamp make a frame. One
+worker thread runs the core on the newest complete frame (frames that arrive while it
+works are dropped, never queued). Publishes /perception/detections and
+/perception/overlay; a rejected frame is logged and its reason published on
+/perception/errors, and the node keeps serving. The camera's extrinsic is a parameter
+(no tf2 here), by default the fixed pose pgp_world gives its camera.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+from pgp_interfaces.msg import DetectionArray
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header, String
+
+from pgp_perception.geometry import CameraModel
+from pgp_perception.messages import FrameRejected, detection_array, frame_arrays, overlay
+from pgp_perception.pipeline import Perception, PerceptionConfig
+from pgp_ros.images import numpy_to_image
+from pgp_ros.params import declare_config
+from pgp_ros.spin import run_node
+from pgp_world.camera import optical_pose
+from pgp_world.config import CameraConfig
+
+_EYE, _QUAT = optical_pose(CameraConfig())
+
+
+@dataclass(frozen=True)
+class PerceptionNodeConfig:
+    """Parameters of the node besides the core's PerceptionConfig."""
+
+    world_frame: str = "world"
+    camera_x: float = float(_EYE[0])
+    """Optical frame position in world_frame (m) ..."""
+    camera_y: float = float(_EYE[1])
+    camera_z: float = float(_EYE[2])
+    camera_qx: float = float(_QUAT[0])
+    """... and orientation (xyzw; x right, y down, z forward)."""
+    camera_qy: float = float(_QUAT[1])
+    camera_qz: float = float(_QUAT[2])
+    camera_qw: float = float(_QUAT[3])
+    seed: int = 0
+
+
+def _stamp_key(header: Header) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+class PerceptionNode(Node):
+    def __init__(self) -> None:
+        super().__init__("pgp_perception")
+        self.core_config = declare_config(self, PerceptionConfig)
+        self.config = declare_config(self, PerceptionNodeConfig)
+        self.perception = Perception.load(self.core_config)
+        c = self.config
+        self._position = np.array([c.camera_x, c.camera_y, c.camera_z])
+        self._quaternion = np.array([c.camera_qx, c.camera_qy, c.camera_qz, c.camera_qw])
+        if not np.all(np.isfinite(self._quaternion)) or np.linalg.norm(self._quaternion) < 0.5:
+            raise ValueError("camera_q* must be a (near) unit quaternion")
+        self._rng = np.random.default_rng(c.seed)
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._rgb: dict[int, Image] = {}
+        self._depth: dict[int, Image] = {}
+        self._info: CameraInfo | None = None
+        self._frame: tuple[Image, Image, CameraInfo] | None = None
+        self.detections_pub = self.create_publisher(DetectionArray, "/perception/detections", 10)
+        self.overlay_pub = self.create_publisher(Image, "/perception/overlay", 2)
+        self.errors_pub = self.create_publisher(String, "/perception/errors", 10)
+        qos = qos_profile_sensor_data
+        self.create_subscription(Image, "/camera/color/image_raw", self._on_rgb, qos)
+        self.create_subscription(Image, "/camera/depth/image_raw", self._on_depth, qos)
+        self.create_subscription(CameraInfo, "/camera/camera_info", self._on_info, qos)
+        self._worker = threading.Thread(target=self._work, daemon=True)
+        self._worker.start()
+        self.get_logger().info("perception ready")
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        self._info = msg
+
+    def _on_rgb(self, msg: Image) -> None:
+        self._pair(msg, self._rgb, self._depth, rgb_first=True)
+
+    def _on_depth(self, msg: Image) -> None:
+        self._pair(msg, self._depth, self._rgb, rgb_first=False)
+
+    def _pair(self, msg: Image, mine: dict, other: dict, rgb_first: bool) -> None:
+        key = _stamp_key(msg.header)
+        with self._lock:
+            partner = other.pop(key, None)
+            if partner is None:
+                mine[key] = msg
+                for old in sorted(mine)[:-4]:
+                    del mine[old]
+                return
+            if self._info is None:
+                self._reject("no camera_info received yet")
+                return
+            rgb, depth = (msg, partner) if rgb_first else (partner, msg)
+            self._frame = (rgb, depth, self._info)
+        self._wake.set()
+
+    def _reject(self, reason: str) -> None:
+        self.get_logger().warning(f"frame rejected: {reason}")
+        self.errors_pub.publish(String(data=reason))
+
+    def _work(self) -> None:
+        while not self._stop.is_set():
+            if not self._wake.wait(0.1):
+                continue
+            self._wake.clear()
+            with self._lock:
+                frame, self._frame = self._frame, None
+            if frame is not None:
+                self._process(*frame)
+
+    def _process(self, rgb_msg: Image, depth_msg: Image, info: CameraInfo) -> None:
+        try:
+            rgb, depth, intrinsics = frame_arrays(rgb_msg, depth_msg, info)
+        except FrameRejected as err:
+            self._reject(str(err))
+            return
+        camera = CameraModel.from_pose(intrinsics, self._position, self._quaternion)
+        objects = self.perception.perceive(rgb, depth, camera, self._rng)
+        header = Header(stamp=rgb_msg.header.stamp, frame_id=self.config.world_frame)
+        self.detections_pub.publish(detection_array(objects, header))
+        self.overlay_pub.publish(numpy_to_image(overlay(rgb, objects), "rgb8",
+                                                rgb_msg.header.stamp,
+                                                rgb_msg.header.frame_id))
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        self._worker.join(timeout=5.0)
+        super().destroy_node()
+
+
+def main() -> None:
+    raise SystemExit(run_node(PerceptionNode))
+
+
+if __name__ == "__main__":
+    main()
