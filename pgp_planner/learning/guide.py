@@ -3,8 +3,8 @@
 NetworkGuide is both the LeafEvaluator (r + gamma V~(hao) instead of a rollout) and the
 ActionProposal (a ~ pi_theta(h)). A wave of leaves costs one value forward pass and one
 policy-encoder pass: the policy condition of every new node is computed in the same
-batch and cached, because the node's first action proposal comes right after it is
-reached again. Proposals are then decoded from the cache in small blocks.
+batch and cached, because the node's first action proposal comes when it is reached again.
+Proposals are then decoded from the cache in small blocks.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import torch
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.learning.tokens import collate, interleave
 from pgp_planner.pomcpow.domain import History
-from pgp_planner.pomcpow.hooks import Leaf, LeafEvaluation
+from pgp_planner.pomcpow.hooks import ActionProposal, Leaf, LeafEvaluation
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import SearchTree
 
@@ -34,7 +34,8 @@ class NetworkGuide:
     returns_q = False
 
     def __init__(self, value: ValueNetwork, policy: PolicyNetwork | None,
-                 random_proposal=None, proposals_per_block: int = 4) -> None:
+                 random_proposal: ActionProposal | None = None,
+                 proposals_per_block: int = 4) -> None:
         self.value = value.eval()
         self.policy = None if policy is None else policy.eval()
         self.random_proposal = random_proposal
@@ -76,15 +77,22 @@ class NetworkGuide:
         self._use(tree)
         pending = self._pending.setdefault(belief_node, [])
         if not pending:
-            condition = self._conditions.get(belief_node)
-            if condition is None:  # the root, or a node reached before its wave ended
-                condition = self._encode([tree.history(belief_node)])[0]
-                self._conditions[belief_node] = condition
+            if belief_node not in self._conditions:
+                self._encode_missing(tree)
+            condition = self._conditions[belief_node]
             generator = torch.Generator().manual_seed(int(rng.random() * 2**62))
             with torch.no_grad():
                 actions = self.policy.sample(condition[None], self.block, generator)[0]
             pending.extend(map(tuple, actions.double().tolist()))
         return pending.pop()
+
+    def _encode_missing(self, tree: SearchTree) -> None:
+        """Encode every node without a condition in one batch: the root, and the leaves
+        of the wave in flight (a later simulation of the same wave can descend into a
+        leaf whose values are not yet computed)."""
+        nodes = [n for n in range(tree.num_belief) if n not in self._conditions]
+        conditions = self._encode([tree.history(n) for n in nodes])
+        self._conditions.update(zip(nodes, conditions, strict=True))
 
     def _encode(self, histories: Sequence[History]) -> torch.Tensor:
         """Policy conditions of histories, one batch."""
