@@ -137,11 +137,9 @@ def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: Fa
         if contact is None:
             continue
         point, normal = contact
-        planned = _motion(world, planner, state, point, DOWN, config, index, _seed(rng))
-        if planned is None:
-            continue
-        path, goal = planned
-        return FetchAction(PICK, index, point, normal, np.zeros(3), 0.0, goal, path)
+        action = realise_pick(world, planner, state, index, point, normal, config, _seed(rng))
+        if action is not None:
+            return action
     return None
 
 
@@ -167,8 +165,7 @@ def _clear(world: World, index: int, config: FetchConfig) -> bool:
 def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
                  config: FetchConfig) -> FetchAction | None:
     """A PLACE of the held object passing every test, or None after config.place_tries."""
-    held = state.objects[state.held]
-    offset = invert(held_tip_offset(world, state))
+    height = float(state.objects[state.held].size[2])
     for _ in range(config.place_tries):
         if rng.random() < config.place_cabinet_probability:
             center, half, surface = (config.place_cabinet_center,
@@ -178,22 +175,64 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
         x = center[0] + _uniform(rng, -1.0, 1.0) * half[0]
         y = center[1] + _uniform(rng, -1.0, 1.0) * half[1]
         dyaw = _uniform(rng, -1.0, 1.0) * config.place_yaw_range
-        z = surface + float(held.size[2]) / 2 + config.place_drop
-        position = np.array([x, y, z])
-        released = pose_to_matrix(position, yaw_quaternion(held.yaw + dyaw))
-        tip, orientation = matrix_to_pose(released @ offset)
-        world.suction_off()
-        world.set_object_pose(state.held, position, yaw_quaternion(held.yaw + dyaw))
-        clear = _clear(world, state.held, config)
-        load_held(world, state)
-        if not clear:
+        position = np.array([x, y, surface + height / 2 + config.place_drop])
+        release = release_tip(world, state, position, dyaw, config)
+        if release is None:
             continue
-        planned = _motion(world, planner, state, tip, orientation, config, -1, _seed(rng))
-        if planned is None:
-            continue
-        path, goal = planned
-        return FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), position, dyaw, goal, path)
+        action = _place_motion(world, planner, state, position, dyaw, release, config,
+                               _seed(rng))
+        if action is not None:
+            return action
     return None
+
+
+def realise_pick(world: World, planner: MotionPlanner, state: FetchState, index: int,
+                 point: np.ndarray, normal: np.ndarray, config: FetchConfig,
+                 seed: int) -> FetchAction | None:
+    """The PICK of object index at a contact (already tested on the face), with its
+    motion; None when IK, the descent, the lift or the motion plan fails. The executor
+    calls this for the planner's chosen contact in its own scene estimate."""
+    planned = _motion(world, planner, state, point, DOWN, config, index, seed)
+    if planned is None:
+        return None
+    path, goal = planned
+    return FetchAction(PICK, index, point, normal, np.zeros(3), 0.0, goal, path)
+
+
+def release_tip(world: World, state: FetchState, position: np.ndarray, dyaw: float,
+                config: FetchConfig) -> tuple[np.ndarray, np.ndarray] | None:
+    """The tip pose that releases the held object at position with yaw changed by dyaw,
+    or None when the released object would not be clear of everything."""
+    held = state.objects[state.held]
+    offset = invert(held_tip_offset(world, state))
+    released = pose_to_matrix(position, yaw_quaternion(held.yaw + dyaw))
+    tip = matrix_to_pose(released @ offset)
+    world.suction_off()
+    world.set_object_pose(state.held, position, yaw_quaternion(held.yaw + dyaw))
+    clear = _clear(world, state.held, config)
+    load_held(world, state)
+    return tip if clear else None
+
+
+def _place_motion(world: World, planner: MotionPlanner, state: FetchState,
+                  position: np.ndarray, dyaw: float, release: tuple[np.ndarray, np.ndarray],
+                  config: FetchConfig, seed: int) -> FetchAction | None:
+    planned = _motion(world, planner, state, *release, config, -1, seed)
+    if planned is None:
+        return None
+    path, goal = planned
+    return FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), position, dyaw, goal, path)
+
+
+def realise_place(world: World, planner: MotionPlanner, state: FetchState,
+                  position: np.ndarray, dyaw: float, config: FetchConfig,
+                  seed: int) -> FetchAction | None:
+    """The PLACE of the held object with its centre at position and yaw changed by dyaw;
+    None when the released object would not be clear or no motion exists."""
+    release = release_tip(world, state, position, dyaw, config)
+    if release is None:
+        return None
+    return _place_motion(world, planner, state, position, dyaw, release, config, seed)
 
 
 def infeasible_action() -> FetchAction:
