@@ -86,11 +86,21 @@ class PrefixTable:
         return len(self.lengths)
 
     def split(self, held_out: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-        """Row indices (train, held out); held-out trajectories are drawn from every tree,
-        so all num_trees trees still contribute training data."""
-        order = np.random.default_rng(seed).permutation(len(self))
-        n_val = max(1, round(held_out * len(self)))
-        return np.sort(order[n_val:]), np.sort(order[:n_val])
+        """Row indices (train, held out), stratified by outcome: the same fraction of
+        successes and of failures is held out, at least one of each when the data have
+        two (10 unguided trees hold about 8 successes in 1000 trajectories). Held-out
+        trajectories come from every tree, so all trees still contribute training data."""
+        rng = np.random.default_rng(seed)
+        train, val = [], []
+        for outcome in (True, False):
+            rows = rng.permutation(np.flatnonzero(self.success == outcome))
+            n_val = min(max(1, round(held_out * len(rows))), len(rows) - 1)
+            if len(rows) >= 2:
+                val.append(rows[:n_val])
+                train.append(rows[n_val:])
+            else:
+                train.append(rows)
+        return np.sort(np.concatenate(train)), np.sort(np.concatenate(val or [[]])).astype(int)
 
     def samples(self, rows: np.ndarray, ending: str) -> Samples:
         """Every prefix sample of the given rows that ends with ending."""

@@ -92,3 +92,11 @@ def test_interleave_and_collate() -> None:
     assert batch.mask.tolist() == [[True] * 4, [True, False, False, False]]
     with pytest.raises(ValueError):
         interleave(np.zeros((2, 2)), np.zeros((2, 2)))
+
+
+def test_split_holds_out_successes_even_when_they_are_rare() -> None:
+    trajectories = [_trajectory(2, i < 3) for i in range(60)]
+    train, held_out = table_from(trajectories).split(0.1, seed=0)
+    assert len(np.intersect1d(train, held_out)) == 0 and len(train) + len(held_out) == 60
+    success = np.array([s for _, _, s in trajectories])
+    assert success[held_out].sum() == 1 and success[train].sum() == 2
