@@ -8,10 +8,12 @@ object, or where the held object is dropped elsewhere, diverge. The transit moti
 the approach is not replayed: the executor planned it collision-free. Weights are a
 Gaussian on the Chamfer distance between the observed and the particle's rendered object
 clouds (both through observation.foreground_cloud) times the grasp-bit agreement, in log
-space; then systematic resampling. Particle deprivation (effective sample size below
-min_ess_fraction, or even the best particle farther than deprivation_distance) replaces a
-share of the particles (all when none is consistent) with fresh ones from the belief
-generator on the latest perception, never from ground truth; the result says so.
+space; then systematic resampling. Particle deprivation replaces particles with fresh ones
+from the belief generator on the latest perception, never from ground truth, and the
+result says so: all of them when even the best particle is farther than
+deprivation_distance (or none agrees with the grasp bit), a reinvigorate_fraction share
+when only the effective sample size fell below min_ess_fraction. Fresh particles order
+their objects as the latest detections do.
 """
 
 from __future__ import annotations
@@ -142,13 +144,14 @@ class ParticleFilter:
             w /= w.sum()
             ess = 1.0 / float(np.sum(w**2))
             best = float(np.min(np.asarray(distances)[finite]))
-            deprived = ess < cfg.min_ess_fraction * n or best > cfg.deprivation_distance
+            lost = best > cfg.deprivation_distance
+            deprived = lost or ess < cfg.min_ess_fraction * n
             kept = systematic_resample(w, n, rng)
         else:
-            deprived, kept = True, np.zeros(0, dtype=int)
+            deprived, lost, kept = True, True, np.zeros(0, dtype=int)
         states = [moved[i] for i in kept]
         if deprived:
-            fresh_count = n if not finite.any() else max(1, round(cfg.reinvigorate_fraction * n))
+            fresh_count = n if lost else max(1, round(cfg.reinvigorate_fraction * n))
             try:
                 fresh = self._fresh(evidence, moved, logs_arr, frame, fresh_count, rng)
             except BeliefGenerationError:

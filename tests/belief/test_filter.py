@@ -1,0 +1,124 @@
+"""The particle-filter update: physics re-simulation, Chamfer x grasp-bit weights,
+resampling, and reinvigoration from perception when the particles are deprived."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pgp_belief.generator import BeliefGenerator, GeneratorConfig
+from pgp_belief.particle_filter import (
+    ExecutedAction,
+    FilterConfig,
+    ObservedFrame,
+    ParticleFilter,
+    systematic_resample,
+)
+from pgp_perception.geometry import CameraModel
+from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.domains.fetch.sampling import DOWN, sample_pick
+from pgp_planner.domains.fetch.scene import state_from_world
+from pgp_planner.domains.fetch.types import PICK, FetchState, ObjectPose
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_world.config import CameraConfig
+from tests.belief.scenes import evidence_of, scene
+
+CAMERA = CameraConfig()
+
+
+@pytest.fixture(scope="module")
+def setting():
+    """A hidden-target scene, its belief, and a real PICK of a box executed on it."""
+    world, truth = scene(4)
+    rng = np.random.default_rng(0)
+    evidence = evidence_of(truth, rng, [1, 2], confidence=0.9)
+    domain = FetchDomain(scenario="unknown_classes")
+    generator = BeliefGenerator(domain, GeneratorConfig(n_particles=6, n_shape=4, n_pose=3))
+    particles = generator.generate(evidence, rng)
+    real = FetchDomain(scenario="unknown_classes")
+    state = state_from_world(world)
+    world.close()
+    real.show(state)
+    pick_rng = FastRng(3)
+    action = None
+    while action is None or action.object_index != 1:
+        action = sample_pick(real.world, real.planner, state, pick_rng, real.config)
+    after, _, _, _ = real.step(state, action, FastRng(0))
+    image = real.world.capture(CAMERA)
+    frame = ObservedFrame(image.rgb, image.depth, after.held >= 0)
+    executed = ExecutedAction(PICK, 0, action.contact_point, action.contact_normal,
+                              np.zeros(3), 0.0, action.joint_goal)
+    filt = ParticleFilter(generator, CameraModel.from_world_camera(CAMERA), FilterConfig())
+    yield filt, particles, evidence, executed, frame, real
+    domain.world.close()
+    real.world.close()
+
+
+def test_systematic_resampling_keeps_proportions():
+    idx = systematic_resample(np.array([0.0, 0.75, 0.25]), 8, np.random.default_rng(0))
+    assert sorted(idx.tolist()) == [1] * 6 + [2] * 2
+
+
+def test_update_after_a_real_pick(setting):
+    filt, particles, evidence, executed, frame, _ = setting
+    assert frame.grasp_contact
+    result = filt.update(particles, np.full(len(particles), 1 / len(particles)), executed,
+                         frame, evidence, np.random.default_rng(1))
+    assert len(result.particles) == len(particles)
+    assert result.weights.sum() == pytest.approx(1.0)
+    assert not result.reinvigorated
+    finite = np.isfinite(result.log_likelihoods)
+    assert finite.any()
+    for state, before in zip(result.particles, particles, strict=True):
+        assert state.held == 0  # every kept particle agrees with the grasp bit
+        # the picked box rose with the cup's 2 cm retreat
+        assert state.objects[0].position[2] > before.objects[0].position[2] + 0.015
+
+
+def test_likelihood_orders_particles_and_checks_the_grasp_bit(setting):
+    filt, particles, _, executed, frame, _ = setting
+    moved = filt.propagate(particles[0], executed, 0)
+    observed = filt.config.cloud
+    from pgp_belief.observation import foreground_cloud
+    cloud = foreground_cloud(frame.rgb, frame.depth, filt.camera, observed)
+    near, near_distance = filt.log_likelihood(moved, cloud, grasp_contact=True)
+    shifted = [ObjectPose(o.class_name, o.is_target, o.position + np.array([0.0, 0.05, 0.0]),
+                          o.yaw, o.size) if i == 1 else o for i, o in enumerate(moved.objects)]
+    far_state = FetchState(tuple(shifted), moved.held, moved.joints)
+    filt.domain.show(far_state)
+    far, far_distance = filt.log_likelihood(far_state, cloud, grasp_contact=True)
+    assert far_distance > near_distance and far < near
+    sigma = filt.config.chamfer_sigma
+    assert far == pytest.approx(-(far_distance**2) / (2 * sigma**2))
+    filt.domain.show(moved)
+    wrong_bit, _ = filt.log_likelihood(moved, cloud, grasp_contact=False)
+    assert wrong_bit == -math.inf
+
+
+def test_deprivation_reinvigorates_from_perception(setting):
+    filt, particles, _, _, _, real = setting
+    # An action in free air changes nothing, but the observation shows the boxes elsewhere:
+    # no particle explains it, so fresh ones come from the (new) evidence.
+    world = real.world
+    goal = world.inverse_kinematics(np.array([0.35, 0.0, 0.85]), DOWN)
+    assert goal is not None
+    idle = ExecutedAction(PICK, 0, np.array([0.35, 0.0, 0.85]), np.array([0.0, 0.0, 1.0]),
+                          np.zeros(3), 0.0, goal)
+    moved_world, truth = scene(11)
+    for i, y in ((1, 0.3), (2, -0.3)):
+        o = truth.objects[i]
+        moved_world.set_object_pose(i, np.array([0.5, y, o.position[2]]), o.orientation)
+    truth = moved_world.ground_truth()
+    image = moved_world.capture(CAMERA)
+    new_evidence = evidence_of(truth, np.random.default_rng(5), [0, 1, 2])  # all visible
+    moved_world.close()
+    result = filt.update(particles, np.full(len(particles), 1 / len(particles)), idle,
+                         ObservedFrame(image.rgb, image.depth, False), new_evidence,
+                         np.random.default_rng(2))
+    assert result.reinvigorated
+    fresh_xy = np.array([s.objects[1].position[:2] for s in result.particles
+                         if len(s.objects) == 3 and s.objects[0].is_target])
+    true_xy = truth.objects[1].position[:2]
+    assert np.min(np.linalg.norm(fresh_xy - true_xy, axis=1)) < 0.01
