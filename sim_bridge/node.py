@@ -1,7 +1,7 @@
 """sim_bridge: the PyBullet robot stand-in served over ROS 2.
 
 Publishes /camera/color/image_raw (rgb8), /camera/depth/image_raw (32FC1, metres),
-/camera/camera_info, /joint_states and /clock; serves the FollowTrajectory action
+/camera/camera_info, /joint_states, /suction/state and /clock; serves the FollowTrajectory action
 /arm_controller/follow_trajectory, the SetSuction service /suction/set and the ResetScene
 service /sim/reset. Ground truth goes only to /sim/ground_truth (evaluation only).
 """
@@ -14,7 +14,7 @@ import time
 
 import rclpy
 from pgp_interfaces.action import FollowTrajectory
-from pgp_interfaces.msg import GroundTruth
+from pgp_interfaces.msg import GroundTruth, SuctionState
 from pgp_interfaces.srv import ResetScene, SetSuction
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -73,6 +73,7 @@ class SimBridgeNode(Node):
         self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", sensor_qos)
         self.joint_pub = self.create_publisher(JointState, "/joint_states", 10)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.suction_pub = self.create_publisher(SuctionState, "/suction/state", 10)
         self.truth_pub = self.create_publisher(GroundTruth, "/sim/ground_truth", latched)
 
         group = ReentrantCallbackGroup()
@@ -124,6 +125,10 @@ class SimBridgeNode(Node):
             time.sleep(max(0.0, wake - time.monotonic()))
 
     def _publish_joints(self, stamp) -> None:
+        contact, holding = self.sim.suction_state()
+        suction = SuctionState(grasp_contact=contact, holding=holding)
+        suction.header.stamp = stamp
+        self.suction_pub.publish(suction)
         positions, velocities = self.sim.joint_state()
         msg = JointState(name=list(self.sim.joint_names))
         msg.header.stamp = stamp

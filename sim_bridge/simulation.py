@@ -109,6 +109,11 @@ class Simulation:
         with self._lock:
             return self.world.joint_positions(), self.world.joint_velocities()
 
+    def suction_state(self) -> tuple[bool, bool]:
+        """(grasp contact, holding), what the cup's sensor reports."""
+        with self._lock:
+            return self.world.grasp_contact, self.world.holding
+
     def ground_truth(self) -> GroundTruthState:
         with self._lock:
             return self.world.ground_truth()

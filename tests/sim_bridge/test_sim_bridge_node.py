@@ -10,7 +10,7 @@ import numpy as np
 import pybullet
 import pytest
 from pgp_interfaces.action import FollowTrajectory
-from pgp_interfaces.msg import GroundTruth
+from pgp_interfaces.msg import GroundTruth, SuctionState
 from pgp_interfaces.srv import ResetScene, SetSuction
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -59,6 +59,7 @@ def streams(sim_bridge, ros_client) -> dict[str, Recorder]:
         "depth": Recorder(ros_client, Image, "/camera/depth/image_raw"),
         "info": Recorder(ros_client, CameraInfo, "/camera/camera_info"),
         "joints": Recorder(ros_client, JointState, "/joint_states"),
+        "suction": Recorder(ros_client, SuctionState, "/suction/state"),
         "truth": Recorder(ros_client, GroundTruth, "/sim/ground_truth",
                           QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)),
     }
@@ -272,6 +273,9 @@ def test_suction_lifts_an_object_it_touches(streams, trajectory_client, ros_clie
     assert result.success, result.error_msg
     response = call(ros_client, SetSuction, "/suction/set", SetSuction.Request(enable=True))
     assert response.success and response.grasp_contact and response.holding, response.error_msg
+    t0 = time.monotonic()
+    wait_for(lambda: streams["suction"].arrivals[-1] > t0, 5.0, "a fresh suction state")
+    assert streams["suction"].messages[-1].holding
     _, result = run_trajectory(trajectory_client, names, [(1.5, above)])
     assert result.success, result.error_msg
     lifted = latest_truth(streams, time.monotonic())

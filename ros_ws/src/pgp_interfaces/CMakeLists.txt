@@ -24,6 +24,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RootChild.msg"
   "msg/TreeStatistics.msg"
   "msg/GroundTruth.msg"
+  "msg/SuctionState.msg"
   "srv/SetSuction.srv"
   "srv/ResetScene.srv"
   "action/Plan.action"
