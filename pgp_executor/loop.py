@@ -1,0 +1,185 @@
+"""The observe -> believe -> plan -> act loop of one fetching episode, as a state machine.
+
+The loop talks to the robot through the Robot protocol (the node implements it with ROS
+calls), so the same logic runs against the real graph and in-process. Failures (no plan,
+no IK or motion in the scene estimate, a lost grasp) lead to a replan, not a crash; the
+episode ends on believed success, an unrecoverable failure, the horizon, or a cancel.
+Success is judged from the belief (the robot has no ground truth): the last action put
+an object in the goal region that the belief says is the target.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from pgp_planner.domains.fetch.types import PLACE, FetchAction, FetchObservation, FetchState
+from pgp_planner.pomcpow.domain import History, ParticleBelief
+from pgp_world.fixtures import GOAL_CENTER
+
+
+class State(enum.Enum):
+    OBSERVE = "observe"
+    BELIEVE = "believe"
+    PLAN = "plan"
+    ACT = "act"
+    DONE = "done"
+
+
+class Outcome(enum.Enum):
+    SUCCESS = "success"
+    HORIZON_REACHED = "horizon reached"
+    TASK_FAILED = "task failed"
+    CANCELED = "canceled"
+    TIMEOUT = "timeout"
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    action: FetchAction | None
+    value: float = 0.0
+    seconds: float = 0.0
+    error: str = ""
+
+
+@dataclass(frozen=True)
+class ActOutcome:
+    success: bool
+    grasp_contact: bool
+    error: str = ""
+    moved: bool = True
+    """False when the failure came before any motion (the world is unchanged)."""
+
+
+class Robot(Protocol):
+    """What the loop needs from the robot and the other nodes."""
+
+    def observe(self) -> FetchObservation: ...
+
+    def initial_belief(self) -> ParticleBelief: ...
+
+    def update_belief(self, action: FetchAction, observation: FetchObservation
+                      ) -> ParticleBelief: ...
+
+    def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome: ...
+
+    def act(self, action: FetchAction, estimate: FetchState) -> ActOutcome: ...
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    max_steps: int = 8
+    """The horizon: actions executed at most."""
+    max_failed_attempts: int = 3
+    """Consecutive plan or motion failures (each followed by a replan) before giving up."""
+    success_probability: float = 0.5
+    """Belief mass on 'a target rests in the goal region' that counts as success."""
+    goal_half_extent: float = 0.1
+    deadline_s: float | None = None
+    """Wall-time limit of the episode."""
+
+
+@dataclass(frozen=True)
+class StepSummary:
+    step: int
+    action: FetchAction
+    value: float
+    planning_time_s: float
+    act: ActOutcome
+    particles: int
+    target_in_goal_probability: float
+
+
+@dataclass
+class EpisodeResult:
+    outcome: Outcome
+    steps: list[StepSummary] = field(default_factory=list)
+    history: History | None = None
+    message: str = ""
+
+
+def most_likely(belief: ParticleBelief) -> FetchState:
+    """The particle of largest weight: the executor's scene estimate."""
+    assert belief.weights is not None
+    return belief.particles[int(np.argmax(belief.weights))]
+
+
+def target_in_goal_probability(belief: ParticleBelief, half_extent: float) -> float:
+    """Belief mass of the states in which a target object lies in the goal region."""
+    assert belief.weights is not None
+    mass = 0.0
+    for state, weight in zip(belief.particles, belief.weights, strict=True):
+        if any(o.is_target and i != state.held
+               and abs(o.position[0] - GOAL_CENTER[0]) <= half_extent
+               and abs(o.position[1] - GOAL_CENTER[1]) <= half_extent
+               for i, o in enumerate(state.objects)):
+            mass += float(weight)
+    return mass / max(float(np.sum(belief.weights)), 1e-12)
+
+
+class FetchLoop:
+    """Runs one episode against a Robot."""
+
+    def __init__(self, config: LoopConfig | None = None,
+                 on_state: Callable[[State], None] = lambda _s: None,
+                 on_step: Callable[[StepSummary], None] = lambda _s: None,
+                 canceled: Callable[[], bool] = lambda: False) -> None:
+        self.config = config or LoopConfig()
+        self.on_state, self.on_step, self.canceled = on_state, on_step, canceled
+
+    def run(self, robot: Robot) -> EpisodeResult:
+        cfg = self.config
+        start = time.monotonic()
+        self.on_state(State.OBSERVE)
+        history = History([robot.observe()])
+        self.on_state(State.BELIEVE)
+        belief = robot.initial_belief()
+        result = EpisodeResult(Outcome.HORIZON_REACHED, history=history)
+        failures = 0
+        while len(result.steps) < cfg.max_steps:
+            if self.canceled():
+                return self._end(result, Outcome.CANCELED, "canceled")
+            if cfg.deadline_s is not None and time.monotonic() - start > cfg.deadline_s:
+                return self._end(result, Outcome.TIMEOUT, f"over {cfg.deadline_s} s")
+            self.on_state(State.PLAN)
+            plan = robot.plan(belief, history)
+            if plan.action is None:
+                failures += 1
+                if failures > cfg.max_failed_attempts or self.canceled():
+                    return self._end(result, Outcome.TASK_FAILED, f"planning: {plan.error}")
+                continue
+            self.on_state(State.ACT)
+            act = robot.act(plan.action, most_likely(belief))
+            if not act.success and not act.moved:
+                failures += 1  # nothing happened: plan again from the same belief
+                if failures > cfg.max_failed_attempts:
+                    return self._end(result, Outcome.TASK_FAILED, f"execution: {act.error}")
+                continue
+            failures = 0 if act.success else failures + 1
+            self.on_state(State.OBSERVE)
+            observation = robot.observe()
+            self.on_state(State.BELIEVE)
+            belief = robot.update_belief(plan.action, observation)
+            history = history.extended([plan.action], [observation])
+            result.history = history
+            p_goal = target_in_goal_probability(belief, cfg.goal_half_extent)
+            summary = StepSummary(len(result.steps) + 1, plan.action, plan.value, plan.seconds,
+                                  act, len(belief), p_goal)
+            result.steps.append(summary)
+            self.on_step(summary)
+            if plan.action.kind == PLACE and act.success and p_goal >= cfg.success_probability:
+                return self._end(result, Outcome.SUCCESS,
+                                 f"target in the goal region with belief {p_goal:.2f}")
+            if failures > cfg.max_failed_attempts:
+                return self._end(result, Outcome.TASK_FAILED, f"execution: {act.error}")
+        return self._end(result, Outcome.HORIZON_REACHED, f"{cfg.max_steps} actions taken")
+
+    def _end(self, result: EpisodeResult, outcome: Outcome, message: str) -> EpisodeResult:
+        self.on_state(State.DONE)
+        result.outcome, result.message = outcome, message
+        return result

@@ -1,0 +1,130 @@
+"""From a planned PICK/PLACE to robot motion, checked in the executor's scene estimate.
+
+The planner chose the action in one of its particles; the executor plans the motion again
+(IK, then OMPL RRTConnect via the fetch samplers' realise_* functions) in its own
+estimate of the scene, the belief's most likely particle, from the arm's real joints.
+The result is a sequence of timed joint segments and suction switches.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.domains.fetch.sampling import DOWN, realise_pick, realise_place, release_tip
+from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
+
+
+class Failure(enum.Enum):
+    """Why an action could not be turned into motion (the Execute error codes)."""
+
+    INVALID_ACTION = "invalid action"
+    NO_IK_SOLUTION = "no IK solution"
+    NO_MOTION_PLAN = "no motion plan"
+
+
+class MotionError(Exception):
+    def __init__(self, failure: Failure, reason: str) -> None:
+        super().__init__(f"{failure.value}: {reason}")
+        self.failure = failure
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class MotionTiming:
+    """Speeds of the executed motion (the planner's physics does not need them)."""
+
+    max_joint_speed: float = 0.8
+    """rad/s of the fastest joint on the transfer path."""
+    contact_speed: float = 0.25
+    """rad/s on the final descent and the lift, slow enough for the suction cup."""
+    min_segment_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Joint waypoints with times from the segment's start (the first row is the start)."""
+
+    positions: np.ndarray
+    times: np.ndarray
+
+
+@dataclass(frozen=True)
+class ExecutionPlan:
+    """Move to the approach and down to the contact, switch suction, lift."""
+
+    action: FetchAction
+    approach: Segment
+    lift: Segment
+    suction_on: bool
+
+
+def timed(path: np.ndarray, speed: float, minimum: float) -> Segment:
+    """Times for a joint path at a bounded joint speed (each step by its largest joint)."""
+    path = np.asarray(path, dtype=float)
+    steps = np.max(np.abs(np.diff(path, axis=0)), axis=1) / speed
+    times = np.concatenate([[0.0], np.cumsum(np.maximum(steps, 1e-3))])
+    if times[-1] < minimum:
+        times *= minimum / max(times[-1], 1e-9)
+    return Segment(path, times)
+
+
+class MotionPlanner:
+    """Plans executions in a private world showing the scene estimate."""
+
+    def __init__(self, fetch_config: FetchConfig | None = None,
+                 timing: MotionTiming | None = None, scenario: str = "known_classes") -> None:
+        self.domain = FetchDomain(fetch_config, scenario=scenario)
+        self.timing = timing or MotionTiming()
+
+    def plan(self, estimate: FetchState, action: FetchAction, seed: int = 0) -> ExecutionPlan:
+        """The execution of action from estimate (which holds the real joints)."""
+        realised = self._realise(estimate, action, seed)
+        timing = self.timing
+        path = np.asarray(realised.path)
+        if np.max(np.abs(path[0] - estimate.joints)) > 1e-6:
+            path = np.vstack([estimate.joints, path])
+        transfer = timed(path, timing.max_joint_speed, timing.min_segment_s)
+        descent = timed(np.stack([path[-1], realised.joint_goal]), timing.contact_speed,
+                        timing.min_segment_s)
+        approach = Segment(
+            np.vstack([transfer.positions, descent.positions[1:]]),
+            np.concatenate([transfer.times, transfer.times[-1] + descent.times[1:]]))
+        lift = timed(np.stack([realised.joint_goal, path[-1]]), timing.contact_speed,
+                     timing.min_segment_s)
+        return ExecutionPlan(realised, approach, lift, suction_on=realised.kind == PICK)
+
+    def _realise(self, state: FetchState, action: FetchAction, seed: int) -> FetchAction:
+        domain = self.domain
+        domain.show(state)
+        world, planner, config = domain.world, domain.planner, domain.config
+        if action.kind == PICK:
+            if state.held >= 0:
+                raise MotionError(Failure.INVALID_ACTION, "PICK while an object is held")
+            if not 0 <= action.object_index < len(state.objects):
+                raise MotionError(Failure.INVALID_ACTION,
+                                  f"object_index {action.object_index} not in the scene")
+            if world.inverse_kinematics(action.contact_point, DOWN, seed=state.joints) is None:
+                raise MotionError(Failure.NO_IK_SOLUTION, "contact point out of reach")
+            realised = realise_pick(world, planner, state, action.object_index,
+                                    action.contact_point, action.contact_normal, config, seed)
+        else:
+            if state.held < 0:
+                raise MotionError(Failure.INVALID_ACTION, "PLACE with nothing held")
+            release = release_tip(world, state, action.place_position, action.place_dyaw,
+                                  config)
+            if release is None:
+                raise MotionError(Failure.INVALID_ACTION,
+                                  "the released object would collide in the scene estimate")
+            if world.inverse_kinematics(*release, seed=state.joints) is None:
+                raise MotionError(Failure.NO_IK_SOLUTION, "release pose out of reach")
+            realised = realise_place(world, planner, state, action.place_position,
+                                     action.place_dyaw, config, seed)
+        if realised is None:
+            raise MotionError(Failure.NO_MOTION_PLAN,
+                              "no collision-free approach, descent and lift in the estimate")
+        return realised

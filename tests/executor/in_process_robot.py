@@ -1,0 +1,89 @@
+"""A robot for the loop's tests, in one process: sim_bridge's core Simulation as the real
+world (trajectory tracking, suction, physics), the fetch filter as the belief, the planning
+service, and the executor's motion planner. Perception is stood in for by the render's
+segmentation and, for the initial belief, the poses of the objects visible at the start
+(never the hidden target): the nodes of perception and belief are tested elsewhere."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pgp_executor.loop import ActOutcome, PlanOutcome
+from pgp_executor.motion import MotionError, MotionPlanner, Segment
+from pgp_executor.observation import planner_observation
+from pgp_planner.domains.fetch.belief import FetchFilter, initial_belief
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.scene import state_from_world
+from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
+from pgp_planner.plan_request import PlanRequest
+from pgp_planner.pomcpow import History, ParticleBelief
+from pgp_planner.service import FetchPlanner, PlannerConfig
+from sim_bridge.config import SimBridgeConfig
+from sim_bridge.simulation import Simulation, TrajectoryStatus
+from sim_bridge.trajectory import JointTrajectoryPlan
+
+
+class InProcessRobot:
+    def __init__(self, seed: int, simulations: int = 8, particles: int = 10) -> None:
+        self.config = FetchConfig()
+        self.sim = Simulation(SimBridgeConfig(scenario="known_classes", seed=seed,
+                                              image_width=160, image_height=120))
+        self.planner = FetchPlanner(PlannerConfig())
+        self.motion = MotionPlanner(self.config)
+        self.filter = FetchFilter(self.planner.domain)
+        self.rng = np.random.default_rng(seed)
+        self.simulations, self.particles, self.seed = simulations, particles, seed
+        self.acted: list[FetchAction] = []
+
+    def observe(self) -> FetchObservation:
+        image = self.sim.capture()
+        return planner_observation(image.rgb, image.depth, image.segmentation >= 0,
+                                   self.sim.world.grasp_contact, self.config)
+
+    def initial_belief(self) -> ParticleBelief:
+        visible = state_from_world(self.sim.world).objects[1:]
+        return initial_belief("known_classes", visible, self.particles, self.rng,
+                              joints=self.sim.world.joint_positions(),
+                              domain=self.planner.domain)
+
+    def update_belief(self, action: FetchAction, observation: FetchObservation
+                      ) -> ParticleBelief:
+        self.belief = self.filter.update(self.belief_before, action, observation,
+                                         self.rng).belief
+        return self.belief
+
+    def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome:
+        self.belief_before = belief
+        start = time.monotonic()
+        request = PlanRequest(belief, history, self.simulations, None, "unguided",
+                              self.seed + len(history))
+        search = self.planner.plan(request)
+        return PlanOutcome(search.action, search.value, time.monotonic() - start)
+
+    def act(self, action: FetchAction, estimate: FetchState) -> ActOutcome:
+        joints = self.sim.world.joint_positions()
+        estimate = FetchState(estimate.objects, estimate.held, joints)
+        try:
+            plan = self.motion.plan(estimate, action)
+        except MotionError as err:
+            return ActOutcome(False, self.sim.world.grasp_contact, str(err), moved=False)
+        self.acted.append(plan.action)
+        self._follow(plan.approach)
+        suction = self.sim.set_suction(plan.suction_on)
+        self._follow(plan.lift)
+        held = self.sim.world.holding
+        ok = suction.success and (held == plan.suction_on)
+        return ActOutcome(ok, self.sim.world.grasp_contact, "" if ok else "grasp failed")
+
+    def _follow(self, segment: Segment) -> None:
+        plan = JointTrajectoryPlan(segment.times[1:], segment.positions[1:])
+        execution = self.sim.start_trajectory(plan)
+        while execution.status is TrajectoryStatus.RUNNING:
+            self.sim.advance_to(self.sim.sim_time + 0.05)
+
+    def close(self) -> None:
+        self.sim.close()
+        self.planner.domain.close()
+        self.motion.domain.close()

@@ -1,0 +1,71 @@
+"""The episode loop and the executor's motion planning, in one process on real physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pgp_executor.loop import FetchLoop, LoopConfig, Outcome, State, target_in_goal_probability
+from pgp_executor.motion import Failure, MotionError
+from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction
+from pgp_planner.pomcpow import FastRng
+from pgp_world.motion import CollisionChecker
+from tests.executor.in_process_robot import InProcessRobot
+
+
+@pytest.fixture(scope="module")
+def robot():
+    robot = InProcessRobot(seed=3)
+    yield robot
+    robot.close()
+
+
+def test_execution_plans_are_continuous_and_collision_free(robot):
+    estimate = robot.initial_belief().particles[0]
+    action = robot.planner.domain.sample_action(estimate, FastRng(1))
+    assert action is not None and action.kind == PICK
+    plan = robot.motion.plan(estimate, action)
+    approach = plan.approach.positions
+    np.testing.assert_allclose(approach[0], estimate.joints)
+    np.testing.assert_allclose(approach[-1], plan.action.joint_goal)
+    np.testing.assert_allclose(plan.lift.positions[0], plan.action.joint_goal)
+    assert np.all(np.diff(plan.approach.times) > 0) and np.all(np.diff(plan.lift.times) > 0)
+    speeds = np.abs(np.diff(approach, axis=0)) / np.diff(plan.approach.times)[:, None]
+    assert speeds.max() <= robot.motion.timing.max_joint_speed + 1e-9
+    robot.motion.domain.show(estimate)
+    checker = CollisionChecker(robot.motion.domain.world)
+    transfer = approach[:-1]
+    assert not checker.path_collides(transfer, step=0.002)
+    assert plan.suction_on
+
+
+def test_impossible_actions_are_refused_with_their_reason(robot):
+    estimate = robot.initial_belief().particles[0]
+    zeros = np.zeros(3)
+    far = FetchAction(PICK, 1, np.array([2.0, 0.0, 0.7]), np.array([0, 0, 1.0]), zeros, 0.0,
+                      np.zeros(6), np.zeros((0, 6)))
+    with pytest.raises(MotionError) as err:
+        robot.motion.plan(estimate, far)
+    assert err.value.failure is Failure.NO_IK_SOLUTION
+    place = FetchAction(PLACE, -1, zeros, zeros, np.array([0.55, 0.0, 0.64]), 0.0,
+                        np.zeros(6), np.zeros((0, 6)))
+    with pytest.raises(MotionError) as err:
+        robot.motion.plan(estimate, place)
+    assert err.value.failure is Failure.INVALID_ACTION
+    missing = FetchAction(PICK, 9, zeros, zeros, zeros, 0.0, np.zeros(6), np.zeros((0, 6)))
+    with pytest.raises(MotionError) as err:
+        robot.motion.plan(estimate, missing)
+    assert err.value.failure is Failure.INVALID_ACTION
+
+
+def test_the_loop_fetches_the_target_on_an_easy_scene(robot):
+    states: list[State] = []
+    loop = FetchLoop(LoopConfig(max_steps=8), on_state=states.append)
+    result = loop.run(robot)
+    truth = robot.sim.ground_truth()
+    assert result.outcome is Outcome.SUCCESS, (result.message, [s.act for s in result.steps])
+    assert truth.target_in_goal and not truth.object_fallen  # the world agrees
+    assert states[0] is State.OBSERVE and states[-1] is State.DONE
+    assert result.steps[-1].action.kind == PLACE
+    assert len(result.history.actions) == len(result.steps)
+    assert target_in_goal_probability(robot.belief, 0.1) >= 0.5
