@@ -1,0 +1,33 @@
+"""Settings of the executor node, one field per ROS parameter."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    scenario: str = "known_classes"
+    """Object classes the motion planner's scene estimate is built from."""
+    method: str = "unguided"
+    """Default guidance for Fetch goals that leave it empty."""
+    num_simulations: int = 30
+    """Default simulations per planning call."""
+    plan_deadline_s: float = 60.0
+    """Wall-time limit of one planning call."""
+    max_steps: int = 8
+    max_failed_attempts: int = 3
+    trajectory_timeout_s: float = 60.0
+    """Longest wait for one trajectory (simulated time runs at about real time)."""
+    perception_timeout_s: float = 60.0
+    """Longest wait for the detections of a frame taken after an action."""
+    belief_timeout_s: float = 120.0
+    """Longest wait for the belief node's answer to an update."""
+    seed: int = 0
+    """Base seed of the planning calls (step i uses seed + i)."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_simulations", "max_steps", "plan_deadline_s",
+                     "trajectory_timeout_s", "perception_timeout_s", "belief_timeout_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0")

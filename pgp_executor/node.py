@@ -1,0 +1,176 @@
+"""pgp_executor: serves Execute (one PICK/PLACE) on /pgp_executor/execute and Fetch (a
+whole episode) on /pgp_executor/fetch; publishes its state on /executor/state and a line
+per executed step on /executor/steps (std_msgs/String). One goal at a time: a goal that
+arrives while another runs is aborted with its action's NODE/INVALID code and a reason.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+
+from pgp_interfaces.action import Execute, Fetch
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from pgp_executor.config import ExecutorConfig
+from pgp_executor.loop import FetchLoop, LoopConfig, Outcome, State, StepSummary, most_likely
+from pgp_executor.motion import MotionPlanner
+from pgp_executor.ros_robot import RobotUnavailable, RosRobot
+from pgp_planner.plan_request import METHODS
+from pgp_ros.fetch_msgs import action_from_msg, action_to_msg
+from pgp_ros.params import declare_config
+from pgp_ros.spin import run_node
+from pgp_ros.time import to_seconds
+from pgp_ros.validation import JointLimits
+
+FETCH_CODES = {
+    Outcome.SUCCESS: Fetch.Result.NONE,
+    Outcome.HORIZON_REACHED: Fetch.Result.HORIZON_REACHED,
+    Outcome.TASK_FAILED: Fetch.Result.TASK_FAILED,
+    Outcome.CANCELED: Fetch.Result.CANCELED,
+    Outcome.TIMEOUT: Fetch.Result.TIMEOUT,
+}
+# MotionError failures and act errors -> Execute codes.
+EXECUTE_CODES = {
+    "invalid action": Execute.Result.INVALID_ACTION,
+    "no IK solution": Execute.Result.NO_IK_SOLUTION,
+    "no motion plan": Execute.Result.NO_MOTION_PLAN,
+    "approach": Execute.Result.TRAJECTORY_FAILED,
+    "retreat": Execute.Result.TRAJECTORY_FAILED,
+    "no grasp": Execute.Result.NO_GRASP_CONTACT,
+    "grasp lost": Execute.Result.GRASP_LOST,
+}
+
+
+class ExecutorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("pgp_executor")
+        self.config = declare_config(self, ExecutorConfig)
+        motion = MotionPlanner(scenario=self.config.scenario)
+        world = motion.domain.world
+        limits = JointLimits(world.arm_joint_names, world.joint_lower, world.joint_upper)
+        self.robot = RosRobot(self, self.config, motion, limits, ReentrantCallbackGroup())
+        self.state_pub = self.create_publisher(String, "/executor/state", 10)
+        self.steps_pub = self.create_publisher(String, "/executor/steps", 10)
+        self._busy = threading.Lock()
+        servers = MutuallyExclusiveCallbackGroup()
+        accept = {"goal_callback": lambda _g: GoalResponse.ACCEPT,
+                  "cancel_callback": lambda _g: CancelResponse.ACCEPT, "callback_group": servers}
+        self._execute_server = ActionServer(self, Execute, "/pgp_executor/execute",
+                                            execute_callback=self._execute, **accept)
+        self._fetch_server = ActionServer(self, Fetch, "/pgp_executor/fetch",
+                                          execute_callback=self._fetch, **accept)
+        self.get_logger().info("pgp_executor ready")
+
+    def _publish_state(self, state: State) -> None:
+        self.state_pub.publish(String(data=state.value))
+
+    # ----- Execute -----
+    def _execute(self, goal_handle) -> Execute.Result:
+        result = Execute.Result()
+        with self._busy:
+            belief = self.robot.latest("belief")
+            if belief is None:
+                return self._abort(goal_handle, result, Execute.Result.INVALID_ACTION,
+                                   "no belief yet: the scene estimate comes from /belief")
+            self.robot.canceled = lambda: goal_handle.is_cancel_requested
+            try:
+                estimate = most_likely(self.robot.belief_from_msg(belief))
+
+                def stage(name: str, progress: float) -> None:
+                    goal_handle.publish_feedback(Execute.Feedback(stage=name, progress=progress))
+
+                outcome = self.robot.act(action_from_msg(goal_handle.request.action), estimate,
+                                         stage)
+            except RobotUnavailable as err:
+                code = (Execute.Result.CANCELED if goal_handle.is_cancel_requested
+                        else Execute.Result.TIMEOUT)
+                return self._abort(goal_handle, result, code, str(err))
+        result.success, result.grasp_contact = outcome.success, outcome.grasp_contact
+        if outcome.success:
+            goal_handle.succeed()
+            return result
+        code = next((c for key, c in EXECUTE_CODES.items() if outcome.error.startswith(key)),
+                    Execute.Result.UNKNOWN)
+        return self._abort(goal_handle, result, code, outcome.error)
+
+    # ----- Fetch -----
+    def _fetch(self, goal_handle) -> Fetch.Result:
+        goal, result = goal_handle.request, Fetch.Result()
+        method = goal.method or self.config.method
+        if method not in METHODS:
+            return self._abort(goal_handle, result, Fetch.Result.INVALID_GOAL,
+                               f"unknown method {method!r}; known: {', '.join(METHODS)}")
+        if not self._busy.acquire(blocking=False):
+            return self._abort(goal_handle, result, Fetch.Result.INVALID_GOAL,
+                               "another goal is running")
+        try:
+            deadline = to_seconds(goal.deadline)
+            loop_config = LoopConfig(
+                max_steps=goal.max_steps or self.config.max_steps,
+                max_failed_attempts=self.config.max_failed_attempts,
+                deadline_s=deadline if deadline > 0 else None)
+            robot = self.robot
+            robot.method = method
+            robot.num_simulations = goal.num_simulations or self.config.num_simulations
+            robot.canceled = lambda: goal_handle.is_cancel_requested
+
+            def on_state(state: State) -> None:
+                self._publish_state(state)
+                goal_handle.publish_feedback(Fetch.Feedback(state=state.value))
+
+            def on_step(step: StepSummary) -> None:
+                line = (f"step {step.step}: {step.action.kind} value {step.value:.1f} "
+                        f"planned in {step.planning_time_s:.1f} s, "
+                        f"{'ok' if step.act.success else 'failed: ' + step.act.error}; "
+                        f"belief {step.particles} particles, "
+                        f"P(target in goal) {step.target_in_goal_probability:.2f}")
+                self.get_logger().info(line)
+                self.steps_pub.publish(String(data=line))
+                goal_handle.publish_feedback(Fetch.Feedback(
+                    state="act", step=step.step, last_action=action_to_msg(step.action),
+                    planning_time=step.planning_time_s))
+
+            loop = FetchLoop(loop_config, on_state, on_step,
+                             canceled=lambda: goal_handle.is_cancel_requested)
+            try:
+                episode = loop.run(robot)
+            except RobotUnavailable as err:
+                code = (Fetch.Result.CANCELED if goal_handle.is_cancel_requested
+                        else Fetch.Result.NODE_UNAVAILABLE)
+                return self._abort(goal_handle, result, code, str(err))
+        finally:
+            self._busy.release()
+        result.success = episode.outcome is Outcome.SUCCESS
+        result.steps = len(episode.steps)
+        result.history = list(robot.history)
+        result.error_code = FETCH_CODES[episode.outcome]
+        result.error_msg = episode.message
+        self.get_logger().info(f"episode ended: {episode.outcome.value} ({episode.message})")
+        if result.success:
+            goal_handle.succeed()
+        elif episode.outcome is Outcome.CANCELED:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        return result
+
+    def _abort(self, goal_handle, result, code: int, reason: str):
+        self.get_logger().warning(f"goal aborted ({code}): {reason}")
+        result.error_code, result.error_msg = code, reason
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        return result
+
+
+def main() -> int:
+    return run_node(ExecutorNode, num_threads=6)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

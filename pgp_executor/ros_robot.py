@@ -1,0 +1,278 @@
+"""The loop's Robot over ROS: sim_bridge's trajectory action and suction service, the
+perception, belief and planner nodes. Plumbing only: waiting for messages and answers,
+converting them; the decisions are the loop's and the motion planner's."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from pgp_interfaces.action import FollowTrajectory, Plan
+from pgp_interfaces.msg import Belief, DetectionArray, HistoryStep, Observation, SuctionState
+from pgp_interfaces.srv import SetSuction
+from rclpy.action import ActionClient
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import Image, JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from pgp_executor.config import ExecutorConfig
+from pgp_executor.loop import ActOutcome, PlanOutcome
+from pgp_executor.motion import MotionError, MotionPlanner, Segment
+from pgp_executor.observation import planner_observation
+from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
+from pgp_planner.pomcpow import History, ParticleBelief
+from pgp_ros.fetch_msgs import action_from_msg, action_to_msg, observation_to_msg
+from pgp_ros.images import image_to_numpy
+from pgp_ros.plan_validation import belief_particles
+from pgp_ros.time import to_duration, to_seconds
+from pgp_ros.validation import JointLimits, MessageRejected
+
+
+class RobotUnavailable(RuntimeError):  # noqa: N818 - says what happened, like TimeoutError
+    """A node did not answer in time (it may be restarting): the loop may retry."""
+
+
+@dataclass
+class _Latest:
+    """The newest message of a topic and when it came."""
+
+    msg: object | None = None
+    count: int = 0
+
+
+class RosRobot:
+    """Implements pgp_executor.loop.Robot for one node."""
+
+    def __init__(self, node: Node, config: ExecutorConfig, motion: MotionPlanner,
+                 limits: JointLimits, callback_group) -> None:
+        self.node, self.config, self.motion, self.limits = node, config, motion, limits
+        self.canceled: Callable[[], bool] = lambda: False
+        self.method, self.num_simulations = config.method, config.num_simulations
+        self._lock = threading.Lock()
+        self._frames: OrderedDict[tuple[int, int], list] = OrderedDict()
+        self._latest = {name: _Latest() for name in ("detections", "joints", "suction", "belief")}
+        group = callback_group
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(Image, "/camera/color/image_raw",
+                                 lambda m: self._frame(m, 0), 10, callback_group=group)
+        node.create_subscription(Image, "/camera/depth/image_raw",
+                                 lambda m: self._frame(m, 1), 10, callback_group=group)
+        for topic, msg_type, name, qos in (
+                ("/perception/detections", DetectionArray, "detections", 10),
+                ("/joint_states", JointState, "joints", 10),
+                ("/suction/state", SuctionState, "suction", 10),
+                ("/belief", Belief, "belief", latched)):
+            node.create_subscription(msg_type, topic, self._keeper(name), qos,
+                                     callback_group=group)
+        self.update_pub = node.create_publisher(HistoryStep, "/belief/update", 10)
+        self.trajectory = ActionClient(node, FollowTrajectory, "/arm_controller/follow_trajectory",
+                                       callback_group=group)
+        self.planner = ActionClient(node, Plan, "/pgp_planner/plan", callback_group=group)
+        self.suction = node.create_client(SetSuction, "/suction/set", callback_group=group)
+        self.belief_reset = node.create_client(Trigger, "/belief/reset", callback_group=group)
+        self.history: list[HistoryStep] = []  # planner observations, for Plan goals
+        self._frame_msg: Observation | None = None
+        self._executed: FetchAction | None = None
+        self._belief_msg: Belief | None = None
+
+    # ----- subscriptions -----
+    def _keeper(self, name: str):
+        def keep(msg) -> None:
+            with self._lock:
+                self._latest[name].msg = msg
+                self._latest[name].count += 1
+        return keep
+
+    def _frame(self, msg: Image, slot: int) -> None:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        with self._lock:
+            self._frames.setdefault(key, [None, None])[slot] = msg
+            while len(self._frames) > 30:
+                self._frames.popitem(last=False)
+
+    def latest(self, name: str):
+        with self._lock:
+            return self._latest[name].msg
+
+    def _wait(self, predicate: Callable[[], object], timeout: float, what: str):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            value = predicate()
+            if value:
+                return value
+            if self.canceled():
+                raise RobotUnavailable(f"canceled while waiting for {what}")
+            time.sleep(0.02)
+        raise RobotUnavailable(f"no {what} within {timeout:.0f} s")
+
+    def _future(self, future, timeout: float, what: str):
+        self._wait(future.done, timeout, what)
+        return future.result()
+
+    def now(self) -> float:
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def joints(self) -> np.ndarray:
+        msg = self._wait(lambda: self.latest("joints"), 10.0, "joint states")
+        names = list(msg.name)
+        return np.array([msg.position[names.index(n)] for n in self.limits.names])
+
+    # ----- Robot protocol -----
+    def observe(self) -> FetchObservation:
+        """The first frame taken after now with its detections, as the planner sees it."""
+        after = self.now()
+
+        def ready():
+            detections = self.latest("detections")
+            if detections is None or to_seconds(detections.header.stamp) <= after:
+                return None
+            key = (detections.header.stamp.sec, detections.header.stamp.nanosec)
+            with self._lock:
+                frame = self._frames.get(key)
+            return (detections, frame) if frame and None not in frame else None
+
+        detections, (rgb_msg, depth_msg) = self._wait(
+            ready, self.config.perception_timeout_s, "detections of a fresh frame")
+        suction = self._wait(lambda: self.latest("suction"), 10.0, "the suction state")
+        rgb, depth = image_to_numpy(rgb_msg), image_to_numpy(depth_msg)
+        mask = np.zeros(depth.shape, dtype=bool)
+        for detection in detections.detections:
+            if detection.mask.height == depth.shape[0] and detection.mask.width == depth.shape[1]:
+                mask |= image_to_numpy(detection.mask) > 0
+        observation = planner_observation(rgb, depth, mask, suction.grasp_contact,
+                                          self.motion.domain.config)
+        self._frame_msg = Observation(rgb=rgb_msg, depth=depth_msg,
+                                      grasp_contact=bool(suction.grasp_contact))
+        self._planner_obs = observation_to_msg(observation, to_seconds(rgb_msg.header.stamp))
+        if not self.history:
+            self._initial = self._planner_obs
+        return observation
+
+    def initial_belief(self) -> ParticleBelief:
+        """The belief node's belief, rebuilt from perception for this episode."""
+        self.history = []
+        seen = self._latest["belief"].count
+        self._future(self.belief_reset.call_async(Trigger.Request()), 10.0, "belief reset")
+        self._wait(lambda: self._latest["belief"].count > seen, self.config.belief_timeout_s,
+                   "the initial belief")
+        return self.belief_from_msg(self.latest("belief"))
+
+    def update_belief(self, action: FetchAction, observation: FetchObservation
+                      ) -> ParticleBelief:
+        assert self._frame_msg is not None
+        stamp = self._frame_msg.rgb.header.stamp
+        executed = self._executed if self._executed is not None else action
+        self._executed = None
+        msg = HistoryStep(action=action_to_msg(executed), observation=self._frame_msg)
+        self.update_pub.publish(msg)
+        self.history.append(HistoryStep(action=action_to_msg(action),
+                                        observation=self._planner_obs))
+
+        def answered():
+            belief = self.latest("belief")
+            return belief is not None and belief.header.stamp == stamp
+        self._wait(answered, self.config.belief_timeout_s, "the updated belief")
+        return self.belief_from_msg(self.latest("belief"))
+
+    def belief_from_msg(self, msg: Belief) -> ParticleBelief:
+        self._belief_msg = msg
+        try:
+            return belief_particles(msg, self.joints())
+        except MessageRejected as err:
+            raise RobotUnavailable(f"unusable belief: {err.reason}") from err
+
+    def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome:
+        goal = Plan.Goal(belief=self._belief_msg, initial_observation=self._initial,
+                         history=list(self.history), num_simulations=self.num_simulations,
+                         deadline=to_duration(self.config.plan_deadline_s), method=self.method,
+                         seed=self.config.seed + len(self.history) + 1)
+        names = list(self.limits.names)
+        goal.joint_state = JointState(name=names, position=self.joints().tolist())
+        if not self.planner.wait_for_server(timeout_sec=10.0):
+            return PlanOutcome(None, error="the planner is not available")
+        start = time.monotonic()
+        handle = self._future(self.planner.send_goal_async(goal), 10.0, "plan acceptance")
+        result_future = handle.get_result_async()
+        gone_since: list[float] = []
+
+        def finished_or_gone() -> bool:
+            if result_future.done():
+                return True
+            if self.planner.server_is_ready():
+                gone_since.clear()
+            elif not gone_since:
+                gone_since.append(time.monotonic())
+            return bool(gone_since) and time.monotonic() - gone_since[0] > 1.0
+
+        try:
+            self._wait(finished_or_gone, self.config.plan_deadline_s + 30.0, "a plan")
+        except RobotUnavailable:
+            handle.cancel_goal_async()
+            raise
+        if not result_future.done():
+            return PlanOutcome(None, error="the planner went away while planning (restarting?)")
+        result = result_future.result().result
+        if result.error_code != Plan.Result.NONE:
+            return PlanOutcome(None, error=f"{result.error_code}: {result.error_msg}")
+        return PlanOutcome(action_from_msg(result.action), result.value,
+                           time.monotonic() - start)
+
+    def act(self, action: FetchAction, estimate: FetchState,
+            stage: Callable[[str, float], None] = lambda _s, _p: None) -> ActOutcome:
+        """Plan the motion in the estimate at the real joints, then run it."""
+        estimate = FetchState(estimate.objects, estimate.held, self.joints())
+        try:
+            plan = self.motion.plan(estimate, action, seed=self.config.seed)
+        except MotionError as err:
+            return ActOutcome(False, self._contact(), str(err), moved=False)
+        self._executed = plan.action  # what the arm really does, for the belief update
+        stage("approach", 0.1)
+        ok, why = self._follow(plan.approach)
+        if not ok:
+            return ActOutcome(False, self._contact(), f"approach: {why}")
+        stage("suction", 0.5)
+        response = self._future(self.suction.call_async(SetSuction.Request(enable=plan.suction_on)),
+                                10.0, "the suction service")
+        stage("retreat", 0.6)
+        ok, why = self._follow(plan.lift)
+        if not ok:
+            return ActOutcome(False, self._contact(), f"retreat: {why}")
+        holding = self._fresh_suction().holding
+        if plan.suction_on and not response.holding:
+            return ActOutcome(False, self._contact(), f"no grasp: {response.error_msg}")
+        if plan.suction_on and not holding:
+            return ActOutcome(False, self._contact(), "grasp lost during the lift")
+        return ActOutcome(True, self._contact())
+
+    def _fresh_suction(self) -> SuctionState:
+        seen = self._latest["suction"].count
+        self._wait(lambda: self._latest["suction"].count > seen, 10.0, "the suction state")
+        return self.latest("suction")
+
+    def _contact(self) -> bool:
+        state = self.latest("suction")
+        return bool(state is not None and state.grasp_contact)
+
+    def _follow(self, segment: Segment) -> tuple[bool, str]:
+        trajectory = JointTrajectory(joint_names=list(self.limits.names))
+        goal = FollowTrajectory.Goal(trajectory=trajectory)
+        goal.trajectory.points = [
+            JointTrajectoryPoint(positions=q.tolist(), time_from_start=to_duration(t))
+            for q, t in zip(segment.positions[1:], segment.times[1:], strict=True)]
+        if not self.trajectory.wait_for_server(timeout_sec=10.0):
+            return False, "the trajectory action is not available"
+        handle = self._future(self.trajectory.send_goal_async(goal), 10.0, "trajectory acceptance")
+        result_future = handle.get_result_async()
+        try:
+            self._wait(result_future.done, self.config.trajectory_timeout_s, "the trajectory")
+        except RobotUnavailable:
+            handle.cancel_goal_async()
+            raise
+        result = result_future.result().result
+        return bool(result.success), result.error_msg
