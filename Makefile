@@ -39,7 +39,7 @@ $(STAMPS)/interfaces: $(STAMPS)/venv $(INTERFACE_FILES)
 	@prefix=$$(cd $(VENV) && pwd); \
 	PATH="$$prefix/bin:$$PATH" AMENT_PREFIX_PATH="$$prefix" CMAKE_PREFIX_PATH="$$prefix" \
 	  cmake -S $(INTERFACES) -B $(BUILD) -DCMAKE_INSTALL_PREFIX="$$prefix" \
-	    -DPython3_EXECUTABLE="$$prefix/bin/python" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release \
+	    -DPython3_EXECUTABLE="$$prefix/bin/python" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=MinSizeRel \
 	    > $(BUILD).configure.log 2>&1 || { cat $(BUILD).configure.log; exit 1; }; \
 	PATH="$$prefix/bin:$$PATH" AMENT_PREFIX_PATH="$$prefix" \
 	  cmake --build $(BUILD) -j2 > $(BUILD).build.log 2>&1 || { tail -50 $(BUILD).build.log; exit 1; }; \

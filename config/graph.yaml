@@ -1,4 +1,5 @@
-# The pgp-fetch node graph, started by `python scripts/launch_graph.py config/graph.yaml`.
+# The full pgp-fetch node graph (the demo), started by
+# `python scripts/launch_graph.py config/graph.yaml`; config/sim_bridge.yaml is the robot alone.
 #
 # nodes: one process each, `python -m <module> [args] --ros-args -r __node:=<name>
 #   --params-file <log dir>/params/<name>.yaml`.
@@ -15,19 +16,33 @@
 
 use_sim_time: true
 clock_publisher: sim_bridge
-ready_timeout_s: 30.0
+ready_timeout_s: 60.0
 
 nodes:
   - name: sim_bridge
     module: sim_bridge.node
-    respawn: true
     parameters:
-      scenario: known_classes
+      scenario: unknown_classes
       seed: 0
-      camera_rate_hz: 10.0
+      camera_rate_hz: 5.0
       image_width: 320
       image_height: 240
       real_time_factor: 1.0
+  - name: pgp_perception
+    module: pgp_perception.node
+    env: {OMP_NUM_THREADS: "1"}
+  - name: pgp_belief
+    module: pgp_belief.node
+    env: {OMP_NUM_THREADS: "1"}
+  - name: pgp_planner
+    module: pgp_planner.node
+    parameters:
+      scenario: unknown_classes
+  - name: pgp_executor
+    module: pgp_executor.node
+    parameters:
+      scenario: unknown_classes
+      num_simulations: 20
 
 record:
   enable: true

@@ -40,7 +40,7 @@ TIMING_TOLERANCE_S = 0.010
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A bag of about two seconds of sim_bridge (64x48 camera) recorded by the launcher."""
     root = tmp_path_factory.mktemp("recorded")
-    config = load_graph_config(REPO / "config" / "graph.yaml").with_record(True)
+    config = load_graph_config(REPO / "config" / "sim_bridge.yaml").with_record(True)
     config = config.with_parameter("sim_bridge", "image_width", 64)
     config = replace(config.with_parameter("sim_bridge", "image_height", 48), log_root=root)
     bag = root / "bag_a"

@@ -17,8 +17,8 @@ from pgp_launch.config import (
 REPO = Path(__file__).resolve().parents[2]
 
 
-def test_default_graph_starts_sim_bridge_and_records() -> None:
-    config = load_graph_config(REPO / "config" / "graph.yaml")
+def test_sim_bridge_graph_starts_sim_bridge_and_records() -> None:
+    config = load_graph_config(REPO / "config" / "sim_bridge.yaml")
     (sim,) = config.nodes
     assert (sim.name, sim.module, sim.respawn) == ("sim_bridge", "sim_bridge.node", True)
     assert sim.parameters["scenario"] == "known_classes"
@@ -82,3 +82,12 @@ def test_parameter_override_and_unknown_node() -> None:
 def test_backoff_doubles_from_half_a_second_up_to_the_cap() -> None:
     policy = RestartPolicy()
     assert [policy.delay(n) for n in range(1, 7)] == [0.5, 1.0, 2.0, 4.0, 8.0, 8.0]
+
+
+def test_the_demo_graph_runs_every_node_on_simulated_time() -> None:
+    config = load_graph_config(REPO / "config" / "graph.yaml")
+    names = [n.name for n in config.nodes]
+    assert names == ["sim_bridge", "pgp_perception", "pgp_belief", "pgp_planner", "pgp_executor"]
+    assert all(n.respawn for n in config.nodes)
+    for node in config.nodes[1:]:
+        assert config.node_parameters(node)["use_sim_time"] is True

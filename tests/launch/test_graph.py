@@ -32,7 +32,7 @@ SMALL_CAMERA = {"image_width": 64, "image_height": 48}
 
 def small_sim_graph(**changes: object) -> GraphConfig:
     """The default graph with a small camera, no recording."""
-    config = load_graph_config(REPO / "config" / "graph.yaml").with_record(False)
+    config = load_graph_config(REPO / "config" / "sim_bridge.yaml").with_record(False)
     for key, value in SMALL_CAMERA.items():
         config = config.with_parameter("sim_bridge", key, value)
     return replace(config, **changes)
@@ -103,7 +103,7 @@ def _wait_line(lines: queue.Queue[str], fragment: str, timeout_s: float) -> str:
 
 
 def test_sigint_leaves_no_process_and_no_shared_memory(tmp_path: Path) -> None:
-    document = yaml.safe_load((REPO / "config" / "graph.yaml").read_text())
+    document = yaml.safe_load((REPO / "config" / "sim_bridge.yaml").read_text())
     document["nodes"][0]["parameters"].update(SMALL_CAMERA)
     document["record"]["output"] = str(tmp_path / "bags")
     document["log_root"] = str(tmp_path / "logs")
