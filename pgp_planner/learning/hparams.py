@@ -53,4 +53,3 @@ def learning_rate(num_trees: int) -> float:
 
 
 WEIGHT_DECAY = 1e-5
-DROPOUT = 0.1

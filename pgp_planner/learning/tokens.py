@@ -27,9 +27,6 @@ class TokenBatch:
     mask: torch.Tensor
     """(B, T) bool: True for real tokens, False for padding."""
 
-    def __len__(self) -> int:
-        return self.values.shape[0]
-
 
 def interleave(observations: np.ndarray, actions: np.ndarray,
                next_action: np.ndarray | None = None) -> np.ndarray:
