@@ -46,8 +46,10 @@ def pose_loss(logits: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor,
 
 def _train_class(model: PointNetPose, dataset: PoseDataset, config: PoseTrainConfig,
                  writer: SummaryWriter | None, progress: bool) -> dict[str, float]:
-    loader = DataLoader(dataset, batch_size=config.batch_size, shuffle=True, drop_last=True,
-                        generator=torch.Generator().manual_seed(config.seed))
+    if len(dataset) < 2:
+        raise ValueError(f"class {model.config.class_name}: {len(dataset)} instances, need 2")
+    loader = DataLoader(dataset, batch_size=min(config.batch_size, len(dataset)), shuffle=True,
+                        drop_last=True, generator=torch.Generator().manual_seed(config.seed))
     optimizer = torch.optim.AdamW(model.parameters(), config.learning_rate,
                                   weight_decay=config.weight_decay)
     schedule = torch.optim.lr_scheduler.LambdaLR(
