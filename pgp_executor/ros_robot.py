@@ -109,7 +109,7 @@ class RosRobot:
             if self.canceled():
                 raise RobotUnavailable(f"canceled while waiting for {what}")
             time.sleep(0.02)
-        raise RobotUnavailable(f"no {what} within {timeout:.0f} s")
+        raise RobotUnavailable(f"timed out after {timeout:.0f} s waiting for {what}")
 
     def _future(self, future, timeout: float, what: str):
         self._wait(future.done, timeout, what)
