@@ -19,7 +19,7 @@ from pgp_world.config import CameraConfig
 from pgp_world.world import REST_POSITIONS
 from tests.belief.scenes import evidence_of, scene
 
-CONFIG = GeneratorConfig(n_particles=10, n_shape=6, n_pose=3)
+CONFIG = GeneratorConfig(n_particles=6, n_shape=6, n_pose=3)
 
 
 @pytest.fixture(scope="module")
