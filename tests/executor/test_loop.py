@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pgp_executor.loop import FetchLoop, LoopConfig, Outcome, State, target_in_goal_probability
+from pgp_executor.loop import (
+    FetchLoop,
+    LoopConfig,
+    Outcome,
+    PlanOutcome,
+    State,
+    target_in_goal_probability,
+)
 from pgp_executor.motion import Failure, MotionError
 from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction
 from pgp_planner.pomcpow import FastRng
@@ -69,3 +76,38 @@ def test_the_loop_fetches_the_target_on_an_easy_scene(robot):
     assert result.steps[-1].action.kind == PLACE
     assert len(result.history.actions) == len(result.steps)
     assert target_in_goal_probability(robot.belief, 0.1) >= 0.5
+
+
+class FlakyPlanner(InProcessRobot):
+    """Fault injection: the first planning call fails (a canceled or crashed planner)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.plan_calls = 0
+
+    def plan(self, belief, history):
+        self.plan_calls += 1
+        if self.plan_calls == 1:
+            return PlanOutcome(None, error="108: canceled (injected)")
+        return super().plan(belief, history)
+
+
+def test_a_failed_plan_leads_to_a_replan_not_a_crash():
+    robot = FlakyPlanner(seed=3)
+    try:
+        result = FetchLoop(LoopConfig(max_steps=8)).run(robot)
+    finally:
+        robot.close()
+    assert robot.plan_calls >= 2
+    assert result.outcome is Outcome.SUCCESS, result.message
+
+
+def test_repeated_plan_failures_end_the_episode_with_a_reason():
+    robot = FlakyPlanner(seed=3)
+    robot.plan = lambda belief, history: PlanOutcome(None, error="planner down (injected)")
+    try:
+        result = FetchLoop(LoopConfig(max_steps=8, max_failed_attempts=2)).run(robot)
+    finally:
+        robot.close()
+    assert result.outcome is Outcome.TASK_FAILED
+    assert "planner down" in result.message and not result.steps
