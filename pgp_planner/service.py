@@ -10,10 +10,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.learning import hparams
+from pgp_planner.learning.fetch_guide import fetch_guide, load_fetch_networks
+from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.plan_request import (
     METHODS,
     ModelUnavailableError,
@@ -38,6 +42,8 @@ class PlannerConfig:
     """Checkpoint folders of the learned guidance per method ("" = not available)."""
     model_sf_pgp: str = ""
     model_igp: str = ""
+    """Each folder holds value.pt and policy.pt (pgp_planner.learning checkpoints with the
+    fetching image encoder); loaded on the method's first request, then kept."""
 
     def __post_init__(self) -> None:
         if self.check_every < 1 or self.max_simulations < 1:
@@ -68,6 +74,8 @@ class FetchPlanner:
     def __init__(self, config: PlannerConfig, fetch_config: FetchConfig | None = None) -> None:
         self.config = config
         self.domain = FetchDomain(fetch_config, scenario=config.scenario)
+        self.guides: dict[str, NetworkGuide] = {}
+        """The loaded guidance per method (lazily, once)."""
 
     def check(self, request: PlanRequest) -> None:
         """Raise the typed error a request would meet, before it waits for its turn."""
@@ -78,6 +86,18 @@ class FetchPlanner:
             raise ModelUnavailableError(
                 f"no network loaded for {request.method!r} (parameter model_{request.method}); "
                 "use 'unguided' or start the planner with a checkpoint")
+
+    def guide(self, method: str) -> NetworkGuide:
+        """The method's network guide, loading its checkpoint folder on first use."""
+        if method not in self.guides:
+            folder = Path(getattr(self.config, f"model_{method}"))
+            try:
+                value, policy = load_fetch_networks(folder)
+            except (OSError, ValueError, KeyError, RuntimeError) as error:
+                raise ModelUnavailableError(
+                    f"cannot load the {method!r} networks from {folder}: {error}") from error
+            self.guides[method] = fetch_guide(self.domain, value, policy)
+        return self.guides[method]
 
     def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,
              on_progress: Callable[[Progress], None] | None = None) -> SearchResult:
@@ -91,6 +111,12 @@ class FetchPlanner:
         deadline = None if request.deadline_s is None else time.monotonic() + request.deadline_s
         report = None if on_progress is None else (
             lambda tree, done: on_progress(progress_of(tree, done)))
-        return POMCPOW(self.domain, options).search(
+        hooks = {}
+        if request.method != "unguided":
+            guide = self.guide(request.method)
+            hooks = {"proposal": guide, "evaluator": guide}
+            options = replace(options, exploration=hparams.FETCH_EXPLORATION[
+                self.config.scenario][request.method])
+        return POMCPOW(self.domain, options, **hooks).search(
             request.belief, request.history, should_stop=should_stop, deadline=deadline,
             on_progress=report)

@@ -2,6 +2,9 @@
 
     python -m pgp_planner.cli.train --data runs/trees_50 --trees 50 --method pgp \
         --seed 0 --out runs/models/pgp_50_s0
+
+--domain fetch reads fetching trees and builds the fetching networks (image encoder,
+8-D tokens, appendix B.1 heads) trained with Adam and MultiStep(0.1, 4000).
 """
 
 from __future__ import annotations
@@ -10,8 +13,13 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from pgp_planner.learning import hparams
 from pgp_planner.learning.hparams import METHODS
-from pgp_planner.learning.models import HistoryEncoderConfig
+from pgp_planner.learning.models import (
+    HistoryEncoderConfig,
+    fetch_encoder_config,
+    fetch_network_configs,
+)
 from pgp_planner.learning.pipeline import MethodRun, appendix_configs, train_method
 
 
@@ -21,6 +29,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--data", type=Path, required=True, help="tree-data directory")
     parser.add_argument("--trees", type=int, required=True, help="data size in trees")
     parser.add_argument("--method", choices=METHODS, required=True)
+    parser.add_argument("--domain", choices=("light_dark", "fetch"), default="light_dark")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--log-dir", type=Path, help="TensorBoard (default runs/tb/<out>)")
@@ -32,11 +41,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--eval-every", type=int, default=50)
     parser.add_argument("--patience", type=int, default=5)
     parser.add_argument("--eval-size", type=int, default=2048)
-    d = HistoryEncoderConfig()
-    parser.add_argument("--width", type=int, default=d.width)
-    parser.add_argument("--layers", type=int, default=d.layers)
-    parser.add_argument("--heads", type=int, default=d.heads)
-    parser.add_argument("--feedforward", type=int, default=d.feedforward)
+    parser.add_argument("--width", type=int, help="default: the domain's appendix value")
+    parser.add_argument("--layers", type=int)
+    parser.add_argument("--heads", type=int)
+    parser.add_argument("--feedforward", type=int)
+    parser.add_argument("--milestone", type=int, default=hparams.FETCH_MILESTONES[0],
+                        help="fetch MultiStep milestone (appendix 4000)")
+    parser.add_argument("--image-channels", type=int, nargs=4,
+                        help="fetch conv feature maps (default 16 32 64 128)")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
@@ -51,9 +63,20 @@ def main(argv: list[str] | None = None) -> None:
                     learning_rate=args.lr or value.learning_rate)
     policy = replace(policy, **shared, batch_size=args.policy_batch or policy.batch_size,
                      learning_rate=args.lr or policy.learning_rate)
-    encoder = HistoryEncoderConfig(width=args.width, layers=args.layers, heads=args.heads,
-                                   feedforward=args.feedforward)
-    run = MethodRun(args.method, args.data, args.trees, args.seed, value, policy, encoder)
+    sizes = {name: getattr(args, name) for name in ("width", "layers", "heads", "feedforward")
+             if getattr(args, name) is not None}
+    if args.domain == "fetch":
+        if args.image_channels:
+            sizes["image_channels"] = tuple(args.image_channels)
+        encoder = fetch_encoder_config(**sizes)
+        value_config, policy_config = fetch_network_configs(encoder)
+        fetch = {"optimizer": hparams.FETCH_OPTIMIZER, "milestones": (args.milestone,)}
+        value, policy = replace(value, **fetch), replace(policy, **fetch)
+    else:
+        encoder = HistoryEncoderConfig(**sizes)
+        value_config = policy_config = None
+    run = MethodRun(args.method, args.data, args.trees, args.seed, value, policy, encoder,
+                    args.domain, value_config, policy_config)
     log_dir = args.log_dir or Path("runs/tb") / args.out.name
     paths = train_method(run, args.out, log_dir, progress=not args.quiet)
     for path in paths:

@@ -37,7 +37,10 @@ def save_checkpoint(path: Path, model: Network, *, method: str, seed: int,
 def _config(kind: str, config: dict[str, Any]) -> ValueConfig | PolicyConfig:
     """Rebuild the nested config dataclasses."""
     fields = dict(config)
-    fields["encoder"] = HistoryEncoderConfig(**fields["encoder"])
+    encoder = dict(fields["encoder"])
+    if "image_channels" in encoder:
+        encoder["image_channels"] = tuple(encoder["image_channels"])
+    fields["encoder"] = HistoryEncoderConfig(**encoder)
     return ValueConfig(**fields) if kind == "value" else PolicyConfig(**fields)
 
 

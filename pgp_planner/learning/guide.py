@@ -5,18 +5,24 @@ ActionProposal (a ~ pi_theta(h)). A wave of leaves costs one value forward pass 
 policy-encoder pass: the policy condition of every new node is computed in the same
 batch and cached, because the node's first action proposal comes when it is reached again.
 Proposals are then decoded from the cache in small blocks.
+
+The domain enters through two callables: `batcher` turns histories into a TokenBatch
+(light-dark vectors by default, fetching images via fetch_data.history_batch) and
+`realise` turns a proposed token into the domain's action for the simulation's particle
+(default: the token itself); when it returns None (infeasible), the random proposal
+answers instead and the miss is counted.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
 
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
-from pgp_planner.learning.tokens import collate, interleave
-from pgp_planner.pomcpow.domain import History
+from pgp_planner.learning.tokens import TokenBatch, collate, interleave
+from pgp_planner.pomcpow.domain import Action, History, State
 from pgp_planner.pomcpow.hooks import ActionProposal, Leaf, LeafEvaluation
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import SearchTree
@@ -28,6 +34,13 @@ def history_tokens(history: History) -> np.ndarray:
                       np.asarray(history.actions, dtype=np.float32).reshape(-1, 2))
 
 
+def vector_batch(histories: Sequence[History]) -> TokenBatch:
+    """Light-dark histories as one padded batch."""
+    return collate([history_tokens(h) for h in histories])
+
+
+Realise = Callable[[np.ndarray, State, FastRng], Action | None]
+
 class NetworkGuide:
     """V~ scores new leaves in batches; pi_theta proposes actions (None: random)."""
 
@@ -35,23 +48,32 @@ class NetworkGuide:
 
     def __init__(self, value: ValueNetwork, policy: PolicyNetwork | None,
                  random_proposal: ActionProposal | None = None,
-                 proposals_per_block: int = 4) -> None:
+                 proposals_per_block: int = 4,
+                 batcher: Callable[[Sequence[History]], TokenBatch] = vector_batch,
+                 realise: Realise | None = None) -> None:
         self.value = value.eval()
         self.policy = None if policy is None else policy.eval()
         self.random_proposal = random_proposal
-        """Used when policy is None (a value-only guide, e.g. for ablations and tests)."""
+        """Used when policy is None (a value-only guide, e.g. for ablations and tests)
+        and when realise rejects a proposed token."""
+        self.batcher = batcher
+        self.realise = realise
+        self.proposed = 0
+        """Tokens drawn from the policy so far ..."""
+        self.fallbacks = 0
+        """... and how many of them realise rejected (the random proposal answered)."""
         self.block = proposals_per_block
         self.scale = float(value.config.output_scale)
         self.forward_calls = 0
         """Value forward passes so far (batched evaluation makes this << leaves)."""
         self._tree: SearchTree | None = None
         self._conditions: dict[int, torch.Tensor] = {}
-        self._pending: dict[int, list[tuple[float, float]]] = {}
+        self._pending: dict[int, list[tuple[float, ...]]] = {}
 
     # ----- values -----
     def values(self, histories: Sequence[History]) -> np.ndarray:
         """Scaled V~ of each history, in one forward pass."""
-        batch = collate([history_tokens(h) for h in histories])
+        batch = self.batcher(histories)
         with torch.no_grad():
             scores = self.value(batch)
         self.forward_calls += 1
@@ -84,7 +106,15 @@ class NetworkGuide:
             with torch.no_grad():
                 actions = self.policy.sample(condition[None], self.block, generator)[0]
             pending.extend(map(tuple, actions.double().tolist()))
-        return pending.pop()
+        token = pending.pop()
+        self.proposed += 1
+        if self.realise is None:
+            return token
+        action = self.realise(np.asarray(token), state, rng)
+        if action is None:
+            self.fallbacks += 1
+            return self.random_proposal.propose(tree, belief_node, state, rng)
+        return action
 
     def _encode_missing(self, tree: SearchTree) -> None:
         """Encode every node without a condition in one batch: the root, and the leaves
@@ -97,7 +127,7 @@ class NetworkGuide:
     def _encode(self, histories: Sequence[History]) -> torch.Tensor:
         """Policy conditions of histories, one batch."""
         with torch.no_grad():
-            return self.policy.condition(collate([history_tokens(h) for h in histories]))
+            return self.policy.condition(self.batcher(histories))
 
     def _use(self, tree: SearchTree) -> None:
         """Drop the caches when a new search (a new tree) begins."""

@@ -1,8 +1,11 @@
-"""The networks of appendix B.1 (light-dark): a history transformer with a value head
-(V~ or Q~, one score per prefix) or a CVAE policy head pi_theta(a | h)."""
+"""The networks of appendix B.1: a history transformer with a value head (V~ or Q~, one
+score per prefix) or a CVAE policy head pi_theta(a | h). Observation tokens are read by a
+linear layer (light-dark's 2-D vectors) or by a conv encoder over RGB-D images plus the
+grasp bit (fetching), chosen by HistoryEncoderConfig.observation_encoder."""
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import torch
@@ -23,6 +26,47 @@ class HistoryEncoderConfig:
     feedforward: int = 512
     dropout: float = 0.1
     max_tokens: int = 61
+    observation_encoder: str = "vector"
+    """"vector": a linear layer; "image": ImageEncoder over a flat RGB-D + grasp-bit vector
+    (then observation_dim is that vector's length, image_size**2 * 4 + 1)."""
+    image_size: int = 64
+    image_channels: tuple[int, ...] = (16, 32, 64, 128)
+    """Feature maps of the 3x3 convs after the 4 input channels (appendix: 3(+1), 16, 32,
+    64, 128), each followed by GELU and a 2x2 max pool."""
+
+
+def fetch_encoder_config(**overrides: object) -> HistoryEncoderConfig:
+    """Appendix B.1 fetching: 3 layers, 2 heads, width 256, 17 tokens (horizon 8; the
+    appendix's 13 is 6 (a, o) pairs), 8-D action tokens, the conv image encoder."""
+    values: dict[str, object] = dict(observation_dim=64 * 64 * 4 + 1, action_dim=8,
+                                     width=256, layers=3, heads=2, feedforward=1024,
+                                     max_tokens=17, observation_encoder="image")
+    values.update(overrides)
+    return HistoryEncoderConfig(**values)  # type: ignore[arg-type]
+
+
+class ImageEncoder(nn.Module):
+    """Flat channels-last RGB-D + grasp bit -> one token embedding: 3x3 convs (stride 1)
+    each halved by a max pool, flattened, joined with the grasp bit, projected."""
+
+    def __init__(self, config: HistoryEncoderConfig) -> None:
+        super().__init__()
+        self.size = config.image_size
+        if config.observation_dim != self.size * self.size * 4 + 1:
+            raise ValueError("image observations are size * size * 4 + 1 values")
+        layers: list[nn.Module] = []
+        channels = (4, *config.image_channels)
+        for c_in, c_out in itertools.pairwise(channels):
+            layers += [nn.Conv2d(c_in, c_out, 3, padding=1), nn.GELU(), nn.MaxPool2d(2)]
+        self.convs = nn.Sequential(*layers)
+        side = self.size // 2 ** len(config.image_channels)
+        self.project = nn.Linear(channels[-1] * side * side + 1, config.width)
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        """(U, observation_dim) -> (U, width)."""
+        images = observations[:, :-1].reshape(-1, self.size, self.size, 4).permute(0, 3, 1, 2)
+        features = self.convs(images).flatten(1)
+        return self.project(torch.cat([features, observations[:, -1:]], -1))
 
 
 class HistoryEncoder(nn.Module):
@@ -32,7 +76,9 @@ class HistoryEncoder(nn.Module):
     def __init__(self, config: HistoryEncoderConfig) -> None:
         super().__init__()
         self.config = config
-        self.observation_in = nn.Linear(config.observation_dim, config.width)
+        self.observation_in: nn.Module = (
+            ImageEncoder(config) if config.observation_encoder == "image"
+            else nn.Linear(config.observation_dim, config.width))
         self.action_in = nn.Linear(config.action_dim, config.width)
         self.kind = nn.Embedding(2, config.width)
         self.position = nn.Embedding(config.max_tokens, config.width)
@@ -50,7 +96,11 @@ class HistoryEncoder(nn.Module):
         if values.shape[1] > self.config.max_tokens:
             raise ValueError(f"{values.shape[1]} tokens, at most {self.config.max_tokens}")
         is_action = (kinds == ACTION).unsqueeze(-1)
-        x = torch.where(is_action, self.action_in(values), self.observation_in(values))
+        if batch.images is None:
+            observed = self.observation_in(values)
+        else:  # each distinct image is encoded once, then gathered into its tokens
+            observed = self.observation_in(batch.images)[batch.image_index.clamp_min(0)]
+        x = torch.where(is_action, self.action_in(values), observed)
         positions = torch.arange(values.shape[1], device=values.device)
         x = self.dropout(x + self.kind(kinds) + self.position(positions))
         x = self.norm(self.transformer(x, src_key_padding_mask=~mask))
@@ -60,9 +110,11 @@ class HistoryEncoder(nn.Module):
 
 @dataclass(frozen=True)
 class ValueConfig:
-    """V~ / Q~: encoder plus a 1-layer head (appendix: input 128, output 1)."""
+    """V~ / Q~: encoder plus a head (appendix: light-dark 1 layer; fetching 2, hidden 256)."""
 
     encoder: HistoryEncoderConfig = field(default_factory=HistoryEncoderConfig)
+    head_layers: int = 1
+    head_hidden: int = 256
     output_scale: float = 1.0
     """Multiplies the raw output in search: IGP regresses return / 100 and is scaled back
     to reward units; preference scores are used raw (their UCB constant is smaller)."""
@@ -75,7 +127,11 @@ class ValueNetwork(nn.Module):
         super().__init__()
         self.config = config
         self.encoder = HistoryEncoder(config.encoder)
-        self.head = nn.Linear(config.encoder.width, 1)
+        width = config.encoder.width
+        self.head: nn.Module = (
+            nn.Linear(width, 1) if config.head_layers == 1 else
+            _mlp([width] + [config.head_hidden] * (config.head_layers - 1) + [1],
+                 config.encoder.dropout))
 
     def forward(self, batch: TokenBatch) -> torch.Tensor:
         """(B,) raw scores."""
@@ -101,8 +157,9 @@ class PolicyConfig:
     hidden: int = 128
     encoder_layers: int = 3
     decoder_layers: int = 3
-    max_action: float = 2.0
-    """Proposed actions are scaled back into the disk |a| <= max_action."""
+    max_action: float | None = 2.0
+    """Proposed actions are scaled back into the disk |a| <= max_action (None: unbounded,
+    e.g. fetching tokens, which the domain realises or rejects)."""
 
 
 class PolicyNetwork(nn.Module):
@@ -136,9 +193,19 @@ class PolicyNetwork(nn.Module):
 
     def sample(self, condition: torch.Tensor, n: int,
                generator: torch.Generator | None = None) -> torch.Tensor:
-        """(B, n, action_dim) actions from the prior, inside the action disk."""
+        """(B, n, action_dim) actions from the prior (inside the action disk if bounded)."""
         b = condition.shape[0]
         z = torch.randn(b, n, self.config.latent, generator=generator)
         actions = self.decode(z, condition.unsqueeze(1).expand(b, n, -1))
+        if self.config.max_action is None:
+            return actions
         norm = actions.norm(dim=-1, keepdim=True).clamp_min(1e-12)
         return actions * (self.config.max_action / norm).clamp(max=1.0)
+
+
+def fetch_network_configs(encoder: HistoryEncoderConfig) -> tuple[ValueConfig, PolicyConfig]:
+    """Appendix B.1 fetching heads around encoder: value 2 layers (hidden = width), CVAE
+    latent 64 with 4 + 4 layers, unbounded 8-D tokens."""
+    return (ValueConfig(encoder=encoder, head_layers=2, head_hidden=encoder.width),
+            PolicyConfig(encoder=encoder, latent=64, hidden=encoder.width, encoder_layers=4,
+                         decoder_layers=4, max_action=None))

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from pgp_planner.learning import hparams
 from pgp_planner.learning.checkpoint import save_checkpoint
+from pgp_planner.learning.fetch_data import FetchPrefixTable
 from pgp_planner.learning.models import HistoryEncoderConfig, PolicyConfig, ValueConfig
 from pgp_planner.learning.prefixes import PrefixTable
 from pgp_planner.learning.training import TrainConfig, train_policy, train_value
@@ -26,6 +27,12 @@ class MethodRun:
     value: TrainConfig
     policy: TrainConfig
     encoder: HistoryEncoderConfig = field(default_factory=HistoryEncoderConfig)
+    domain: str = "light_dark"
+    """"light_dark" or "fetch": which prefix table reads the trees."""
+    value_config: ValueConfig | None = None
+    """Full network configs (fetching's heads differ); None: the light-dark defaults
+    around encoder."""
+    policy_config: PolicyConfig | None = None
 
 
 def appendix_configs(trees: int, seed: int, value_steps: int,
@@ -39,15 +46,17 @@ def appendix_configs(trees: int, seed: int, value_steps: int,
 def train_method(run: MethodRun, out_dir: Path, log_dir: Path | None = None,
                  progress: bool = True) -> tuple[Path, Path]:
     """Train and save value.pt and policy.pt under out_dir; return their paths."""
-    table = PrefixTable.load(run.data, run.trees)
+    loader = FetchPrefixTable if run.domain == "fetch" else PrefixTable
+    table = loader.load(run.data, run.trees)
     settings = hparams.SETTINGS[run.method]
     scale = hparams.RETURN_SCALE if settings.value_loss == "mse" else 1.0
-    value_config = ValueConfig(encoder=run.encoder, output_scale=scale)
+    value_config = replace(run.value_config or ValueConfig(encoder=run.encoder),
+                           output_scale=scale)
     value = train_value(table, run.method, run.value, value_config,
                         None if log_dir is None else log_dir / "value", progress)
     policy = train_policy(table, run.method, replace(run.policy, seed=run.seed),
                           value.model if settings.policy_loss == "preference" else None,
-                          PolicyConfig(encoder=run.encoder),
+                          run.policy_config or PolicyConfig(encoder=run.encoder),
                           None if log_dir is None else log_dir / "policy", progress)
     out_dir = Path(out_dir)
     common = {"method": run.method, "seed": run.seed, "data": table.manifest}

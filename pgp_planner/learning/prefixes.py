@@ -20,6 +20,14 @@ from pgp_planner.tree_data import TreeDataset
 ENDINGS = ("observation", "action")
 
 
+def random_candidates(n: int, k: int, rng: np.random.Generator,
+                      max_step: float = 2.0) -> np.ndarray:
+    """(n, k, 2) random light-dark actions: radius U[0, max_step], angle U(-pi, pi]."""
+    radius = max_step * rng.random((n, k))
+    angle = np.pi - 2.0 * np.pi * rng.random((n, k))
+    return np.stack([radius * np.cos(angle), radius * np.sin(angle)], -1).astype(np.float32)
+
+
 @dataclass
 class Samples:
     """Flat arrays, one entry per prefix sample."""
@@ -143,3 +151,7 @@ class PrefixTable:
     def next_actions(self, samples: Samples) -> np.ndarray:
         """(B, 2) the action that follows each observation-ending prefix."""
         return self.tokens[samples.row, samples.length]
+
+    def candidates(self, samples: Samples, k: int, rng: np.random.Generator) -> np.ndarray:
+        """(B, k, 2) random actions beside the true one, for the PGP policy's weights."""
+        return random_candidates(len(samples), k, rng)

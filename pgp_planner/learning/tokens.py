@@ -26,6 +26,11 @@ class TokenBatch:
     """(B, T) int64: OBSERVATION or ACTION."""
     mask: torch.Tensor
     """(B, T) bool: True for real tokens, False for padding."""
+    images: torch.Tensor | None = None
+    """(U, d_o) distinct observations, for an image encoder (values then hold only the
+    action tokens): histories share most observations, so each is encoded once."""
+    image_index: torch.Tensor | None = None
+    """(B, T) int64 row of images for each observation token, -1 elsewhere."""
 
 
 def interleave(observations: np.ndarray, actions: np.ndarray,

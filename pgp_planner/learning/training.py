@@ -47,6 +47,11 @@ class TrainConfig:
     eval_size: int = 2048
     """Held-out pairs / prefixes / decisions scored at each evaluation."""
     seed: int = 0
+    optimizer: str = "adamw"
+    """"adamw" (light-dark, with weight_decay) or "adam" (fetching)."""
+    milestones: tuple[int, ...] = ()
+    """MultiStep learning-rate drops (fetching: 4000), each by lr_gamma."""
+    lr_gamma: float = 0.1
 
 
 @dataclass
@@ -70,8 +75,14 @@ def _fit(model: torch.nn.Module, train_step: Callable[[np.random.Generator], tor
          log_dir: Path | None, progress: bool) -> TrainResult:
     """The shared loop; evaluate returns metrics with 'score' (higher is better)."""
     rng = np.random.default_rng([config.seed, 1])
-    optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate,
-                                  weight_decay=config.weight_decay)
+    if config.optimizer == "adam":
+        optimizer: torch.optim.Optimizer = torch.optim.Adam(model.parameters(),
+                                                            lr=config.learning_rate)
+    else:
+        optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate,
+                                      weight_decay=config.weight_decay)
+    scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, list(config.milestones),
+                                                     config.lr_gamma)
     writer = SummaryWriter(str(log_dir)) if log_dir is not None else None
     best_score, best_step, best_state, best_metrics = -math.inf, 0, None, {}
     history: list[dict[str, float]] = []
@@ -83,6 +94,7 @@ def _fit(model: torch.nn.Module, train_step: Callable[[np.random.Generator], tor
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
+        scheduler.step()
         if writer is not None:
             writer.add_scalar("train/loss", loss.item(), step)
         if step % config.eval_every and step != config.steps:
@@ -186,20 +198,12 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
     return _fit(model, step, evaluate, config, log_dir, progress)
 
 
-def random_candidates(n: int, k: int, rng: np.random.Generator,
-                      max_step: float = 2.0) -> np.ndarray:
-    """(n, k, 2) random light-dark actions: radius U[0, max_step], angle U(-pi, pi]."""
-    radius = max_step * rng.random((n, k))
-    angle = np.pi - 2.0 * np.pi * rng.random((n, k))
-    return np.stack([radius * np.cos(angle), radius * np.sin(angle)], -1).astype(np.float32)
-
-
 def preference_candidates(table: PrefixTable, samples: Samples, q_network: ValueNetwork,
                           rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
     """The true next action plus K random ones, and their softmax(Q~ / tau) weights."""
     true = table.next_actions(samples)[:, None, :]
     candidates = np.concatenate(
-        [true, random_candidates(len(samples), hparams.CANDIDATES, rng)], axis=1)
+        [true, table.candidates(samples, hparams.CANDIDATES, rng)], axis=1).astype(np.float32)
     with torch.no_grad():
         q = q_network(table.batch_with_actions(samples, candidates))
     weights = candidate_weights(q.view(len(samples), -1), hparams.TEMPERATURE)

@@ -81,8 +81,11 @@ class FetchEpisode:
 def run_fetch_episode(seed: int, options: POMCPOWOptions, *, n_particles: int = 20,
                       scenario: str = "known_classes", config: FetchConfig | None = None,
                       record: bool = False,
-                      on_search: SearchCallback | None = None) -> FetchEpisode:
-    """One unguided episode on the scene (scenario, seed), fully determined by them."""
+                      on_search: SearchCallback | None = None,
+                      guidance: Callable[[FetchDomain], dict[str, object]] | None = None
+                      ) -> FetchEpisode:
+    """One episode on the scene (scenario, seed), fully determined by them; unguided
+    unless guidance builds POMCPOW's hooks (proposal, evaluator) on the episode's domain."""
     config = config or FetchConfig()
     env = Environment(scenario, seed, config)
     domain = FetchDomain(config, scenario)
@@ -92,7 +95,7 @@ def run_fetch_episode(seed: int, options: POMCPOWOptions, *, n_particles: int = 
         belief = initial_belief(scenario, visible, n_particles, rng,
                                 joints=env.state.joints, domain=domain)
         history = History([env.observe()], [])
-        planner = POMCPOW(domain, options)
+        planner = POMCPOW(domain, options, **({} if guidance is None else guidance(domain)))
         episode = FetchEpisode(history, [], False, False)
         belief_filter = FetchFilter(domain)
         for t in range(config.horizon):

@@ -1,0 +1,87 @@
+"""The network guide on the fetching domain: proposed 8-D tokens become real FetchActions.
+
+A token [kind, x, y, z, nx, ny, nz, dyaw] is decoded against the simulation's particle:
+kind < 0.5 is PICK of the object whose top face lies nearest the proposed contact (the cup
+must fit that face at the proposed (x, y), as the random sampler requires); otherwise
+PLACE of the held object with its centre at (x, y) on the surface below it (the goal top
+inside the goal region, else the shelf) and the yaw change dyaw. The domain's samplers
+then add IK and a motion plan; any failed test returns None, so the guide falls back to
+the random sampler (and counts it).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.domains.fetch.sampling import contact_on_top, realise_pick, realise_place
+from pgp_planner.domains.fetch.types import FetchAction, FetchState
+from pgp_planner.learning.checkpoint import load_checkpoint
+from pgp_planner.learning.fetch_data import history_batch
+from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
+from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
+from pgp_planner.pomcpow.hooks import RandomProposal
+from pgp_planner.pomcpow.rng import FastRng
+from pgp_world.fixtures import GOAL_CENTER, GOAL_SIZE, GOAL_TOP, SHELF_TOP
+
+
+class FetchTokenRealiser:
+    """Callable token -> FetchAction | None for NetworkGuide.realise."""
+
+    def __init__(self, domain: FetchDomain) -> None:
+        self.domain = domain
+
+    def __call__(self, token: np.ndarray, state: FetchState,
+                 rng: FastRng) -> FetchAction | None:
+        domain = self.domain
+        domain.show(state)
+        seed = int(rng.random() * 2**31)
+        if token[0] < 0.5:
+            return None if state.held >= 0 else self._pick(token, state, seed)
+        return None if state.held < 0 else self._place(token, state, seed)
+
+    def _pick(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
+        """PICK of the object nearest the proposed contact, at that contact."""
+        d = self.domain
+        point = token[1:4]
+        tops = [(i, o.position + np.array([0.0, 0.0, o.size[2] / 2]))
+                for i, o in enumerate(state.objects)]
+        index, top = min(tops, key=lambda item: float(np.linalg.norm(item[1] - point)))
+        contact = contact_on_top(d.world, index, point[:2], float(top[2]), d.config)
+        if contact is None:
+            return None
+        return realise_pick(d.world, d.planner, state, index, *contact, d.config, seed)
+
+    def _place(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
+        """PLACE of the held object at the proposed (x, y) on the surface below it."""
+        d = self.domain
+        x, y = float(token[1]), float(token[2])
+        half = GOAL_SIZE / 2
+        in_goal = abs(x - GOAL_CENTER[0]) <= half and abs(y - GOAL_CENTER[1]) <= half
+        surface = GOAL_TOP if in_goal else SHELF_TOP
+        height = float(state.objects[state.held].size[2])
+        position = np.array([x, y, surface + height / 2 + d.config.place_drop])
+        dyaw = math.remainder(float(token[7]), 2 * math.pi)
+        return realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
+
+
+def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:
+    """value.pt and policy.pt of one trained fetching method."""
+    value, _ = load_checkpoint(Path(model_dir) / VALUE_FILE)
+    policy, _ = load_checkpoint(Path(model_dir) / POLICY_FILE)
+    if not isinstance(value, ValueNetwork) or not isinstance(policy, PolicyNetwork):
+        raise ValueError(f"{model_dir}: expected a value and a policy checkpoint")
+    if value.config.encoder.observation_encoder != "image":
+        raise ValueError(f"{model_dir}: not a fetching (image-encoder) model")
+    return value, policy
+
+
+def fetch_guide(domain: FetchDomain, value: ValueNetwork,
+                policy: PolicyNetwork | None) -> NetworkGuide:
+    """V~ at new leaves and the CVAE as the proposal, realised in domain's world."""
+    return NetworkGuide(value, policy, random_proposal=RandomProposal(domain),
+                        batcher=history_batch, realise=FetchTokenRealiser(domain))

@@ -1,0 +1,206 @@
+"""Fetching networks on real (tiny) fetching tree data: the prefix table, checkpoints,
+batched leaf values, proposals realised as FetchActions, and FetchPlanner using them."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from pgp_planner.domains.fetch import PICK, FetchConfig, FetchDomain
+from pgp_planner.domains.fetch.tree_data import collect_fetch_trees
+from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
+from pgp_planner.learning.fetch_data import FetchPrefixTable, history_batch
+from pgp_planner.learning.fetch_guide import fetch_guide
+from pgp_planner.learning.models import (
+    PolicyNetwork,
+    ValueNetwork,
+    fetch_encoder_config,
+    fetch_network_configs,
+)
+from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
+from pgp_planner.learning.training import TrainConfig, train_policy, train_value
+from pgp_planner.plan_request import ModelUnavailableError, PlanRequest
+from pgp_planner.pomcpow import POMCPOW
+from pgp_planner.pomcpow.domain import History
+from pgp_planner.service import FetchPlanner, PlannerConfig
+from tests.learning.helpers import single_threaded
+
+TINY = fetch_encoder_config(width=16, layers=1, heads=2, feedforward=32, dropout=0.0,
+                            image_channels=(4, 4, 4, 4))
+SCENE_SEED = 3
+CONFIG = FetchConfig(horizon=3)
+
+
+@pytest.fixture(scope="module")
+def trees(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Two real unguided trees (3 simulations, horizon 3) of known_classes seed 3."""
+    single_threaded()
+    out = tmp_path_factory.mktemp("fetch_trees")
+    collect_fetch_trees(out, 2, CONFIG.search_options(num_simulations=3), seed=SCENE_SEED,
+                        n_particles=4, config=CONFIG)
+    return out
+
+
+@pytest.fixture(scope="module")
+def table(trees: Path) -> FetchPrefixTable:
+    return FetchPrefixTable.load(trees, 2)
+
+
+@pytest.fixture(scope="module")
+def networks(table: FetchPrefixTable) -> tuple[ValueNetwork, PolicyNetwork]:
+    """Tiny fetching networks trained a few steps (IGP: MSE value, imitation policy on
+    every decision, since 6 simulations need not hold a success)."""
+    value_config, policy_config = fetch_network_configs(TINY)
+    quick = TrainConfig(steps=4, batch_size=8, learning_rate=1e-3, eval_every=2,
+                        patience=10, eval_size=16, optimizer="adam", milestones=(2,))
+    value = train_value(table, "igp", quick, replace(value_config, output_scale=100.0),
+                        progress=False).model
+    policy = train_policy(table, "pgp", quick, value, policy_config, progress=False).model
+    return value, policy
+
+
+@pytest.fixture(scope="module")
+def domain() -> Iterator[FetchDomain]:
+    d = FetchDomain(CONFIG)
+    yield d
+    d.close()
+
+
+def test_prefix_table_keeps_each_observation_once_and_rebuilds_histories(
+        trees: Path, table: FetchPrefixTable) -> None:
+    from pgp_planner.tree_data import TreeDataset
+
+    trajectories = list(TreeDataset(trees).trajectories(limit=2))
+    assert len(table) == len(trajectories)
+    assert table.manifest["distinct_observations"] < sum(len(t.observations)
+                                                         for t in trajectories)
+    samples = table.samples(np.arange(len(table)), "observation")
+    batch = table.batch(samples)
+    assert batch.images is not None and len(batch.images) <= len(table.pool)
+    # every observation token points at the stored image of that trajectory step
+    for b in range(len(samples)):
+        t = trajectories[samples.row[b]]
+        for k in range(int(samples.length[b]) // 2 + 1):
+            image = batch.images[batch.image_index[b, 2 * k]].numpy()
+            assert np.allclose(image, t.observations[k], atol=2e-3)
+        for k in range(int(samples.length[b]) // 2):
+            assert np.allclose(batch.values[b, 2 * k + 1].numpy(), t.actions[k])
+    decisions = table.decisions(np.arange(len(table)), successful_only=False)
+    candidates = table.candidates(decisions, 5, np.random.default_rng(0))
+    assert np.all(candidates[..., 0] == table.next_actions(decisions)[:, None, 0])
+
+
+def test_fetch_checkpoint_round_trip_gives_identical_outputs(
+        tmp_path: Path, table: FetchPrefixTable,
+        networks: tuple[ValueNetwork, PolicyNetwork]) -> None:
+    value, policy = networks
+    samples = table.samples(np.arange(len(table)), "observation")
+    batch = table.batch(samples)
+    for model, name in ((value, VALUE_FILE), (policy, POLICY_FILE)):
+        save_checkpoint(tmp_path / name, model, method="pgp", seed=0,
+                        data=table.manifest, training={})
+    value2, meta = load_checkpoint(tmp_path / VALUE_FILE)
+    policy2, _ = load_checkpoint(tmp_path / POLICY_FILE)
+    assert meta["config"]["encoder"]["observation_encoder"] == "image"
+    assert value2.config == value.config and policy2.config == policy.config
+    with torch.no_grad():
+        assert torch.equal(value(batch), value2(batch))
+        c1, c2 = policy.condition(batch), policy2.condition(batch)
+        assert torch.equal(c1, c2)
+        g = [torch.Generator().manual_seed(5) for _ in range(2)]
+        a1, a2 = policy.sample(c1, 3, g[0]), policy2.sample(c2, 3, g[1])
+    assert a1.shape == (len(samples), 3, 8) and torch.equal(a1, a2)
+    assert (tmp_path / VALUE_FILE).stat().st_size < 10_000_000
+
+
+def test_batched_and_single_leaf_values_agree_on_fetch_histories(
+        domain: FetchDomain, networks: tuple[ValueNetwork, PolicyNetwork]) -> None:
+    from pgp_planner.domains.fetch.belief import initial_belief
+    from pgp_planner.domains.fetch.scene import state_from_world
+    from pgp_world import World
+
+    world = World()
+    world.reset("known_classes", SCENE_SEED)
+    start = state_from_world(world)
+    world.close()
+    belief = initial_belief("known_classes", start.objects[1:], 4, np.random.default_rng(0),
+                            joints=start.joints, domain=domain)
+    guide = fetch_guide(domain, *networks)
+    _, o0 = domain.observe(start)
+    result = POMCPOW(domain, CONFIG.search_options(num_simulations=6, seed=1),
+                     proposal=guide, evaluator=guide).search(belief, History([o0], []))
+    tree = result.tree
+    histories = [tree.history(n) for n in range(tree.num_belief)]
+    assert len(histories) >= 3 and max(len(h.actions) for h in histories) >= 1
+    batched = guide.values(histories)
+    single = np.array([guide.values([h])[0] for h in histories])
+    assert np.allclose(batched, single, atol=1e-4)
+    assert guide.proposed >= 1
+    assert isinstance(result.action.kind, str) and result.action.feasible
+    assert history_batch(histories).images.shape[0] == len(
+        {id(o) for h in histories for o in h.observations})
+
+
+def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -> None:
+    from pgp_planner.domains.fetch.scene import state_from_world
+    from pgp_planner.learning.fetch_guide import FetchTokenRealiser
+    from pgp_planner.pomcpow.rng import FastRng
+    from pgp_world import World
+
+    world = World()
+    world.reset("known_classes", SCENE_SEED)
+    start = state_from_world(world)
+    world.close()
+    occluder = start.objects[1]
+    top = occluder.position + np.array([0.0, 0.0, occluder.size[2] / 2])
+    token = np.array([0.0, *top, 0.0, 0.0, 1.0, 0.0])
+    action = FetchTokenRealiser(domain)(token, start, FastRng(0))
+    assert action is not None and action.kind == PICK and action.object_index == 1
+    assert np.allclose(action.contact_point[:2], top[:2], atol=1e-6)
+    off_object = np.array([0.0, 0.3, 0.4, 0.9, 0.0, 0.0, 1.0, 0.0])
+    assert FetchTokenRealiser(domain)(off_object, start, FastRng(0)) is None
+    place_while_free = np.array([1.0, 0.5, 0.0, 0.65, 0.0, 0.0, 0.0, 0.0])
+    assert FetchTokenRealiser(domain)(place_while_free, start, FastRng(0)) is None
+
+
+def test_fetch_planner_loads_the_folder_once_and_plans_with_it(
+        tmp_path: Path, networks: tuple[ValueNetwork, PolicyNetwork],
+        table: FetchPrefixTable) -> None:
+    from pgp_planner.domains.fetch.belief import initial_belief
+    from pgp_planner.domains.fetch.scene import state_from_world
+    from pgp_world import World
+
+    for model, name in zip(networks, (VALUE_FILE, POLICY_FILE), strict=True):
+        save_checkpoint(tmp_path / name, model, method="pgp", seed=0, data=table.manifest,
+                        training={})
+    planner = FetchPlanner(PlannerConfig(model_pgp=str(tmp_path), model_igp="/nonexistent"),
+                           CONFIG)
+    try:
+        world = World()
+        world.reset("known_classes", SCENE_SEED)
+        start = state_from_world(world)
+        world.close()
+        belief = initial_belief("known_classes", start.objects[1:], 4,
+                                np.random.default_rng(0), joints=start.joints,
+                                domain=planner.domain)
+        _, o0 = planner.domain.observe(start)
+        request = PlanRequest(belief=belief, history=History([o0], []), num_simulations=5,
+                              deadline_s=None, method="pgp", seed=2)
+        result = planner.plan(request)
+        guide = planner.guides["pgp"]
+        # no rollouts: every simulation that ends in a new leaf is one value evaluation
+        assert 1 <= guide.forward_calls <= 5 and guide.proposed >= 1
+        assert result.action.feasible
+        planner.plan(request)
+        assert planner.guides["pgp"] is guide  # loaded once
+        with pytest.raises(ModelUnavailableError):
+            planner.plan(replace(request, method="igp"))
+        with pytest.raises(ModelUnavailableError):
+            planner.plan(replace(request, method="sf_pgp"))
+    finally:
+        planner.domain.close()
