@@ -55,10 +55,12 @@ def run_task(task: Task) -> dict[str, object]:
         if job.model_dir not in _NETWORKS:
             _NETWORKS[job.model_dir] = load_networks(Path(job.model_dir))
         networks = _NETWORKS[job.model_dir]
-    options = method_options(job.method, task.simulations, task.wave_size)
+    # waves only batch network calls; unguided rollouts run one by one (exact POMCPOW)
+    wave = 1 if job.model_dir is None else task.wave_size
+    options = method_options(job.method, task.simulations, wave)
     episode = run_guided_episode(task.episode_seed, options, networks)
     return {**asdict(job), "episode_seed": task.episode_seed,
-            "simulations": task.simulations, "wave_size": task.wave_size,
+            "simulations": task.simulations, "wave_size": wave,
             "success": int(episode.success), "steps": episode.steps,
             "planning_time_s": float(np.mean(episode.planning_times)),
             "planning_calls": len(episode.planning_times)}

@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from matplotlib.ticker import NullFormatter
 
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.learning.models import ValueNetwork
@@ -46,6 +47,7 @@ def plot_data_size(summary: list[dict[str, object]], path: Path) -> Path:
                         color=COLOURS[method], label=LABELS[method])
         ax.set_xscale("log")
         ax.set_xticks(sizes, [str(s) for s in sizes])
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("search trees of training data")
         ax.set_title(title)
     axes[0].legend(fontsize=8)
