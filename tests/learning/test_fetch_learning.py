@@ -25,7 +25,7 @@ from pgp_planner.learning.models import (
 from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
 from pgp_planner.learning.training import TrainConfig, train_policy, train_value
 from pgp_planner.plan_request import ModelUnavailableError, PlanRequest
-from pgp_planner.pomcpow import POMCPOW
+from pgp_planner.pomcpow import POMCPOW, ROOT
 from pgp_planner.pomcpow.domain import History
 from pgp_planner.service import FetchPlanner, PlannerConfig
 from tests.learning.helpers import single_threaded
@@ -196,6 +196,18 @@ def test_fetch_planner_loads_the_folder_once_and_plans_with_it(
         # no rollouts: every simulation that ends in a new leaf is one value evaluation
         assert 1 <= guide.forward_calls <= 5 and guide.proposed >= 1
         assert result.action.feasible
+        # a root action tried once backs up exactly r + V~(hao), the network's value
+        tree, checked = result.tree, 0
+        for ha in tree.b_children[ROOT]:
+            if tree.a_visits[ha] != 1 or len(tree.a_children[ha]) != 1:
+                continue
+            hao = tree.a_children[ha][0]
+            if tree.b_particles[hao][0].terminal:
+                continue
+            expected = -1.0 + guide.values([tree.history(hao)])[0]
+            assert tree.a_value_sum[ha] == pytest.approx(expected, abs=1e-6)
+            checked += 1
+        assert checked >= 1
         planner.plan(request)
         assert planner.guides["pgp"] is guide  # loaded once
         with pytest.raises(ModelUnavailableError):

@@ -1,0 +1,85 @@
+"""Known-class fetching episodes, unguided or guided by a trained model folder, with
+success and steps (95% CIs), planning time and how often proposals fell back.
+
+    python -m pgp_planner.cli.evaluate_fetch --method pgp --model models/fetch/pgp_known \
+        --episodes 8 --seed 1000 --simulations 12 --out runs/fetch/eval_pgp.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.domains.fetch.episode import run_fetch_episode
+from pgp_planner.learning import hparams
+from pgp_planner.learning.fetch_guide import fetch_guide, load_fetch_networks
+from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.stats import mean_interval, wilson_interval
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse, run the episodes one after another, print (and save) the summary."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--method", choices=("unguided", *hparams.METHODS), required=True)
+    parser.add_argument("--model", type=Path, help="checkpoint folder (guided methods)")
+    parser.add_argument("--episodes", type=int, default=8)
+    parser.add_argument("--seed", type=int, default=1000,
+                        help="first scene seed (data used seeds from 0)")
+    parser.add_argument("--simulations", type=int, default=12, help="per planning call")
+    parser.add_argument("--particles", type=int, default=10)
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--out", type=Path, help="JSON summary file")
+    args = parser.parse_args(argv)
+
+    import torch
+    torch.set_num_threads(args.threads)
+    config = FetchConfig()
+    exploration = hparams.FETCH_EXPLORATION["known_classes"][args.method]
+    options = config.search_options(num_simulations=args.simulations, exploration=exploration)
+    networks = None if args.method == "unguided" else load_fetch_networks(args.model)
+    guides: list[NetworkGuide] = []
+
+    def guidance(domain: FetchDomain) -> dict[str, object]:
+        guides.append(fetch_guide(domain, *networks))
+        return {"proposal": guides[-1], "evaluator": guides[-1]}
+
+    rows = []
+    for seed in tqdm(range(args.seed, args.seed + args.episodes), unit="episode"):
+        episode = run_fetch_episode(seed, options, n_particles=args.particles, config=config,
+                                    guidance=None if networks is None else guidance)
+        rows.append({"seed": seed, "success": episode.success, "failed": episode.failed,
+                     "steps": episode.steps, "return": float(sum(episode.rewards)),
+                     "planning_s": float(np.sum(episode.planning_times)),
+                     "planning_s_per_call": float(np.mean(episode.planning_times))})
+    successes = [r for r in rows if r["success"]]
+    proposed = sum(g.proposed for g in guides)
+    summary = {
+        "method": args.method, "model": None if args.model is None else str(args.model),
+        "episodes": args.episodes, "first_seed": args.seed,
+        "simulations": args.simulations, "particles": args.particles,
+        "exploration": exploration,
+        "success_rate": asdict(wilson_interval(len(successes), len(rows))),
+        "steps_of_successes": (asdict(mean_interval([r["steps"] for r in successes]))
+                               if len(successes) > 1 else [r["steps"] for r in successes]),
+        "planning_s_per_call": asdict(mean_interval([r["planning_s_per_call"] for r in rows])),
+        "policy_proposals": proposed,
+        "fallbacks": sum(g.fallbacks for g in guides),
+        "fallback_rate": (sum(g.fallbacks for g in guides) / proposed) if proposed else None,
+        "episodes_detail": rows,
+    }
+    text = json.dumps(summary, indent=1)
+    print(text)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
