@@ -21,6 +21,7 @@ from pgp_planner.domains.fetch.episode import run_fetch_episode
 from pgp_planner.learning import hparams
 from pgp_planner.learning.fetch_guide import fetch_guide, load_fetch_networks
 from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.pomcpow.errors import NoFeasibleActionError
 from pgp_planner.stats import mean_interval, wilson_interval
 
 
@@ -52,8 +53,14 @@ def main(argv: list[str] | None = None) -> None:
 
     rows = []
     for seed in tqdm(range(args.seed, args.seed + args.episodes), unit="episode"):
-        episode = run_fetch_episode(seed, options, n_particles=args.particles, config=config,
-                                    guidance=None if networks is None else guidance)
+        try:
+            episode = run_fetch_episode(seed, options, n_particles=args.particles,
+                                        config=config,
+                                        guidance=None if networks is None else guidance)
+        except NoFeasibleActionError:  # the sampler found no action at a root: a failure
+            rows.append({"seed": seed, "success": False, "failed": True, "steps": None,
+                         "no_feasible_action": True})
+            continue
         rows.append({"seed": seed, "success": episode.success, "failed": episode.failed,
                      "steps": episode.steps, "return": float(sum(episode.rewards)),
                      "planning_s": float(np.sum(episode.planning_times)),
@@ -68,7 +75,9 @@ def main(argv: list[str] | None = None) -> None:
         "success_rate": asdict(wilson_interval(len(successes), len(rows))),
         "steps_of_successes": (asdict(mean_interval([r["steps"] for r in successes]))
                                if len(successes) > 1 else [r["steps"] for r in successes]),
-        "planning_s_per_call": asdict(mean_interval([r["planning_s_per_call"] for r in rows])),
+        "planning_s_per_call": asdict(mean_interval(
+            [r["planning_s_per_call"] for r in rows if "planning_s_per_call" in r])),
+        "no_feasible_action": sum("no_feasible_action" in r for r in rows),
         "policy_proposals": proposed,
         "fallbacks": sum(g.fallbacks for g in guides),
         "fallback_rate": (sum(g.fallbacks for g in guides) / proposed) if proposed else None,
