@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections import Counter
 from dataclasses import asdict
 from pathlib import Path
 
@@ -81,6 +82,7 @@ def main(argv: list[str] | None = None) -> None:
         "policy_proposals": proposed,
         "fallbacks": sum(g.fallbacks for g in guides),
         "fallback_rate": (sum(g.fallbacks for g in guides) / proposed) if proposed else None,
+        "rejections": dict(sum((g.realise.rejections for g in guides), Counter())),
         "episodes_detail": rows,
     }
     text = json.dumps(summary, indent=1)

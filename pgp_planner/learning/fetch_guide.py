@@ -12,6 +12,7 @@ the random sampler (and counts it).
 from __future__ import annotations
 
 import math
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -34,15 +35,19 @@ class FetchTokenRealiser:
 
     def __init__(self, domain: FetchDomain) -> None:
         self.domain = domain
+        self.rejections: Counter[str] = Counter()
+        """Why tokens were rejected: wrong_kind, off_face, no_motion (pick), no_place."""
 
     def __call__(self, token: np.ndarray, state: FetchState,
                  rng: FastRng) -> FetchAction | None:
         domain = self.domain
         domain.show(state)
         seed = int(rng.random() * 2**31)
-        if token[0] < 0.5:
-            return None if state.held >= 0 else self._pick(token, state, seed)
-        return None if state.held < 0 else self._place(token, state, seed)
+        pick = token[0] < 0.5
+        if pick == (state.held >= 0):
+            self.rejections["wrong_kind"] += 1
+            return None
+        return self._pick(token, state, seed) if pick else self._place(token, state, seed)
 
     def _pick(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
         """PICK of the object nearest the proposed contact, at that contact."""
@@ -53,8 +58,12 @@ class FetchTokenRealiser:
         index, top = min(tops, key=lambda item: float(np.linalg.norm(item[1] - point)))
         contact = contact_on_top(d.world, index, point[:2], float(top[2]), d.config)
         if contact is None:
+            self.rejections["off_face"] += 1
             return None
-        return realise_pick(d.world, d.planner, state, index, *contact, d.config, seed)
+        action = realise_pick(d.world, d.planner, state, index, *contact, d.config, seed)
+        if action is None:
+            self.rejections["no_motion"] += 1
+        return action
 
     def _place(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
         """PLACE of the held object at the proposed (x, y) on the surface below it."""
@@ -66,7 +75,10 @@ class FetchTokenRealiser:
         height = float(state.objects[state.held].size[2])
         position = np.array([x, y, surface + height / 2 + d.config.place_drop])
         dyaw = math.remainder(float(token[7]), 2 * math.pi)
-        return realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
+        action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
+        if action is None:
+            self.rejections["no_place"] += 1
+        return action
 
 
 def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:

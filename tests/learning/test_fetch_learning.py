@@ -162,10 +162,12 @@ def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -
     action = FetchTokenRealiser(domain)(token, start, FastRng(0))
     assert action is not None and action.kind == PICK and action.object_index == 1
     assert np.allclose(action.contact_point[:2], top[:2], atol=1e-6)
+    realiser = FetchTokenRealiser(domain)
     off_object = np.array([0.0, 0.3, 0.4, 0.9, 0.0, 0.0, 1.0, 0.0])
-    assert FetchTokenRealiser(domain)(off_object, start, FastRng(0)) is None
+    assert realiser(off_object, start, FastRng(0)) is None
     place_while_free = np.array([1.0, 0.5, 0.0, 0.65, 0.0, 0.0, 0.0, 0.0])
-    assert FetchTokenRealiser(domain)(place_while_free, start, FastRng(0)) is None
+    assert realiser(place_while_free, start, FastRng(0)) is None
+    assert realiser.rejections == {"off_face": 1, "wrong_kind": 1}
 
 
 def test_fetch_planner_loads_the_folder_once_and_plans_with_it(
