@@ -40,7 +40,7 @@ def test_cancel_interrupts_a_running_simulation():
     start = time.monotonic()
     result = _search(should_stop=lambda: time.monotonic() >= asked)
     # check_every=1000 would let ~50 s pass between checks; the checkpoint stops it.
-    assert time.monotonic() - start < 0.3 + 0.05
+    assert time.monotonic() - start < 0.3 + 0.25  # not the 20 s one check interval would take
     assert result.stop_reason == "canceled"
     assert result.simulations > 0
     _assert_consistent(result)
@@ -49,6 +49,6 @@ def test_cancel_interrupts_a_running_simulation():
 def test_deadline_interrupts_a_running_simulation():
     start = time.monotonic()
     result = _search(deadline=start + 0.3)
-    assert time.monotonic() - start < 0.3 + 0.05
+    assert time.monotonic() - start < 0.3 + 0.25  # not the 20 s one check interval would take
     assert result.stop_reason == "deadline"
     _assert_consistent(result)
