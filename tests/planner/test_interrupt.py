@@ -39,7 +39,6 @@ def test_cancel_interrupts_a_running_simulation():
     asked = time.monotonic() + 0.3
     start = time.monotonic()
     result = _search(should_stop=lambda: time.monotonic() >= asked)
-    # check_every=1000 would let ~50 s pass between checks; the checkpoint stops it.
     assert time.monotonic() - start < 0.3 + 0.25  # not the 20 s one check interval would take
     assert result.stop_reason == "canceled"
     assert result.simulations > 0
