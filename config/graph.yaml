@@ -38,6 +38,7 @@ nodes:
     module: pgp_planner.node
     parameters:
       scenario: unknown_classes
+      model_pgp: models/fetch/pgp_known
   - name: pgp_executor
     module: pgp_executor.node
     parameters:
