@@ -31,6 +31,10 @@ class PerceptionConfig:
     mc_samples: int = 8
     poses_per_class: int = 16
     """N_pose: pose samples per plausible class of each object."""
+    rotation_temperature: float = 1.0
+    """Softmax temperature of the rotation bins when sampling (> 1: wider)."""
+    position_std_scale: float = 1.0
+    """Factor on the estimator's position std when sampling."""
     min_class_probability: float = 0.05
     mask_threshold: float = 0.5
     erode_pixels: int = 1
@@ -87,7 +91,8 @@ class Perception:
             poses: list[PoseHypothesis] = []
             if len(cloud) >= cfg.min_points:
                 for c in np.flatnonzero(d.probabilities >= cfg.min_class_probability):
-                    s = self.poses.sample(cloud, int(c), cfg.poses_per_class, rng)
+                    s = self.poses.sample(cloud, int(c), cfg.poses_per_class, rng,
+                                          cfg.rotation_temperature, cfg.position_std_scale)
                     poses += [PoseHypothesis(int(c), s.positions[i], s.quaternions[i], 1.0)
                               for i in range(cfg.poses_per_class)]
             colour = rgb[mask].astype(float).mean(axis=0) if mask.any() else np.zeros(3)

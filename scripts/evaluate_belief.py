@@ -25,11 +25,15 @@ def main() -> None:
     parser.add_argument("--detector", default="models/perception/detector.pt")
     parser.add_argument("--pose", default="models/perception/pose.pt")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--rotation-temperature", type=float, default=1.0)
+    parser.add_argument("--position-std-scale", type=float, default=1.0)
     parser.add_argument("--out", type=Path, default=Path("output/perception/belief_eval.json"))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    perception = Perception.load(PerceptionConfig(detector_path=args.detector,
-                                                  pose_path=args.pose))
+    perception = Perception.load(PerceptionConfig(
+        detector_path=args.detector, pose_path=args.pose,
+        rotation_temperature=args.rotation_temperature,
+        position_std_scale=args.position_std_scale))
     generator = BeliefGenerator(FetchDomain(scenario="unknown_classes"),
                                 GeneratorConfig(n_particles=args.particles))
     report = evaluate_belief(perception, generator, args.scenes, args.first_seed)

@@ -52,14 +52,20 @@ class PoseEstimator:
 
     @torch.no_grad()
     def sample(self, cloud: np.ndarray, class_index: int, count: int,
-               rng: np.random.Generator) -> PoseSamples:
-        """count poses of an object of class class_index whose visible points are cloud."""
+               rng: np.random.Generator, temperature: float = 1.0,
+               std_scale: float = 1.0) -> PoseSamples:
+        """count poses of an object of class class_index whose visible points are cloud.
+
+        temperature > 1 flattens the rotation distribution and std_scale > 1 widens the
+        position Gaussian: the estimator is over-confident on the detector's masks, and
+        a belief needs samples that cover the truth.
+        """
         model = self.models[class_index]
         points, centroid = network_input(cloud, model.config.num_points, rng)
         logits, mean, log_std = model(torch.from_numpy(points).float()[None],
                                       torch.from_numpy(centroid).float()[None])
-        probs = torch.softmax(logits[0].double(), dim=0).numpy()
-        mean, std = mean[0].double().numpy(), log_std[0].exp().double().numpy()
+        probs = torch.softmax(logits[0].double() / temperature, dim=0).numpy()
+        mean, std = mean[0].double().numpy(), log_std[0].exp().double().numpy() * std_scale
         positions = centroid + mean + rng.normal(0.0, 1.0, (count, 3)) * std
         return PoseSamples(positions, self.bins.sample(probs, count, rng), centroid + mean,
                            self.bins.quaternions[int(np.argmax(probs))])
