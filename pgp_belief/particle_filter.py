@@ -1,8 +1,8 @@
 """The particle-filter update after an executed action (SPEC section 4).
 
 Each particle is re-simulated in the fetch domain's physics: the arm is put at the
-action's approach pose (2 cm behind the contact / above the release, the straight
-descent the executor ends with), then the domain's own step descends to the joint goal,
+action's approach pose (FetchConfig.approach_distance above the contact / release,
+the straight descent the executor ends with), then the domain's own step descends to the joint goal,
 switches suction, retreats and settles, so particles where the cup lands on another
 object, or where the held object is dropped elsewhere, diverge. The transit motion before
 the approach is not replayed: the executor planned it collision-free. Weights are a
@@ -59,7 +59,6 @@ class ObservedFrame:
 class FilterConfig:
     chamfer_sigma: float = 0.01
     empty_distance: float = 0.1
-    approach_distance: float = 0.02
     render: CameraConfig = field(default_factory=lambda: CameraConfig(width=80, height=60))
     """Camera the particles are rendered with (same pose as the real one, fewer pixels)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
@@ -104,7 +103,8 @@ class ParticleFilter:
         world = self.domain.world
         self.domain.show(state)
         tip, orientation = world.tool_pose(action.joint_goal)
-        above = tip + np.array([0.0, 0.0, self.config.approach_distance])
+        # The executor descends from, and retreats to, the fetch domain's approach pose.
+        above = tip + np.array([0.0, 0.0, self.domain.config.approach_distance])
         approach = world.inverse_kinematics(above, orientation, seed=action.joint_goal)
         approach = action.joint_goal if approach is None else approach
         world.set_joint_positions(approach)
