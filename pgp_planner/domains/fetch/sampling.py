@@ -151,14 +151,18 @@ def held_tip_offset(world: World, state: FetchState) -> np.ndarray:
 
 
 def _clear(world: World, index: int, config: FetchConfig) -> bool:
-    """Whether object index is clear of every other object and fixture."""
+    """Whether object index is clear of every other object and wall by place_clearance,
+    and of the support surfaces (shelves, goal top) it is released place_drop above by
+    half that drop: a release exactly place_drop high must not count as touching."""
     body, client = world.object_ids[index], world.client
     others = [b for i, b in enumerate(world.object_ids) if i != index]
     fixtures = world.fixtures
-    statics = [*fixtures.shelves.values(), *fixtures.walls.values(), fixtures.goal]
+    supports = [*fixtures.shelves.values(), fixtures.goal]
+    near = [(other, config.place_clearance) for other in [*others, *fixtures.walls.values()]]
+    near += [(support, config.place_drop / 2) for support in supports]
     return not any(
-        p.getClosestPoints(body, other, config.place_clearance, physicsClientId=client)
-        for other in [*others, *statics]
+        p.getClosestPoints(body, other, margin, physicsClientId=client)
+        for other, margin in near
     )
 
 
