@@ -42,6 +42,11 @@ class MotionTiming:
     """rad/s of the fastest joint on the transfer path."""
     contact_speed: float = 0.25
     """rad/s on the final descent and the lift, slow enough for the suction cup."""
+    probe_step: float = 0.01
+    """Guarded descent: how far (m) the cup goes down per probe when it found no contact
+    at the planned contact (the scene estimate's top face was too high) ..."""
+    probe_steps: int = 3
+    """... and how many probes before the grasp counts as failed."""
     min_segment_s: float = 0.2
 
 
@@ -97,6 +102,18 @@ class MotionPlanner:
         lift = timed(np.stack([realised.joint_goal, path[-1]]), timing.contact_speed,
                      timing.min_segment_s)
         return ExecutionPlan(realised, approach, lift, suction_on=realised.kind == PICK)
+
+    def lowered(self, joints: np.ndarray, depth: float) -> Segment | None:
+        """A slow straight move of the cup `depth` metres further down from joints, for a
+        guarded descent when the estimated top face was higher than the real one."""
+        world = self.domain.world
+        tip, orientation = world.tool_pose(joints)
+        target = world.inverse_kinematics(tip - np.array([0.0, 0.0, depth]), orientation,
+                                          seed=joints)
+        if target is None:
+            return None
+        return timed(np.stack([joints, target]), self.timing.contact_speed,
+                     self.timing.min_segment_s)
 
     def _realise(self, state: FetchState, action: FetchAction, seed: int) -> FetchAction:
         domain = self.domain

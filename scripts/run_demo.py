@@ -39,7 +39,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--graph", type=Path, default=REPO / "config" / "graph.yaml")
     parser.add_argument("--scenario", default="unknown_classes", choices=SCENARIOS)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--method", default="unguided", choices=METHODS)
+    parser.add_argument("--method", default="pgp", choices=METHODS)
     parser.add_argument("--simulations", type=int, default=20, help="per planning call")
     parser.add_argument("--max-steps", type=int, default=8)
     parser.add_argument("--timeout", type=float, default=600.0, help="episode wall time, s")

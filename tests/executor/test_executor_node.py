@@ -1,13 +1,16 @@
 """The executor's Execute action as a real node against a real sim_bridge process.
 
 The test publishes the belief (from a local copy of the scene) that the belief node would
-publish: the executor takes its scene estimate from /belief."""
+publish: the executor takes its scene estimate from /belief. The estimate puts box 1
+1 cm too high, as perception's poses can be off by that much: the guarded descent must
+still find the top face."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from pgp_interfaces.action import Execute
@@ -25,6 +28,7 @@ from tests.ros_harness import NodeProcess, wait_for, wait_future
 
 pytestmark = pytest.mark.ros
 SCENARIO, SEED = "known_classes", 3
+ESTIMATE_ERROR = 0.01  # m, box 1's estimated height above its real one
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -52,6 +56,10 @@ def scene() -> tuple[FetchState, World]:
         ObjectPose(o.class_name, o.is_target, o.position,
                    math.atan2(*quaternion_to_matrix(o.orientation)[[1, 0], 0]), o.size)
         for o in truth.objects)
+    raised = objects[1]
+    objects = (objects[0], ObjectPose(raised.class_name, raised.is_target,
+                                      raised.position + np.array([0.0, 0.0, ESTIMATE_ERROR]),
+                                      raised.yaw, raised.size), *objects[2:])
     state = FetchState(objects, -1, world.joint_positions())
     yield state, world
     world.close()
@@ -120,5 +128,6 @@ def test_a_pick_grasps_and_lifts_the_object(execute, scene, ros_client):
     count = len(truths)
     wait_for(lambda: len(truths) > count, 10.0, "ground truth after the pick")
     assert truths[-1].held_object == 1
-    assert truths[-1].objects[1].pose.position.z > state.objects[1].position[2] + 0.05
+    real_z = state.objects[1].position[2] - ESTIMATE_ERROR
+    assert truths[-1].objects[1].pose.position.z > real_z + 0.05
     assert not truths[-1].object_fallen
