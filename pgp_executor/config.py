@@ -17,6 +17,9 @@ class ExecutorConfig:
     """Wall-time limit of one planning call."""
     max_steps: int = 8
     max_failed_attempts: int = 3
+    planner_silence_s: float = 15.0
+    """A planner that sends no feedback for this long (it sends one per simulation) is
+    taken to have died: the executor plans again with the restarted one."""
     trajectory_timeout_s: float = 60.0
     """Longest wait for one trajectory (simulated time runs at about real time)."""
     perception_timeout_s: float = 60.0
@@ -27,7 +30,7 @@ class ExecutorConfig:
     """Base seed of the planning calls (step i uses seed + i)."""
 
     def __post_init__(self) -> None:
-        for name in ("num_simulations", "max_steps", "plan_deadline_s",
+        for name in ("num_simulations", "max_steps", "plan_deadline_s", "planner_silence_s",
                      "trajectory_timeout_s", "perception_timeout_s", "belief_timeout_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")

@@ -197,26 +197,33 @@ class RosRobot:
         if not self.planner.wait_for_server(timeout_sec=10.0):
             return PlanOutcome(None, error="the planner is not available")
         start = time.monotonic()
-        handle = self._future(self.planner.send_goal_async(goal), 10.0, "plan acceptance")
-        result_future = handle.get_result_async()
-        gone_since: list[float] = []
+        heard = [time.monotonic()]  # the planner's feedback is its heartbeat
 
-        def finished_or_gone() -> bool:
-            if result_future.done():
-                return True
-            if self.planner.server_is_ready():
-                gone_since.clear()
-            elif not gone_since:
-                gone_since.append(time.monotonic())
-            return bool(gone_since) and time.monotonic() - gone_since[0] > 1.0
+        def on_feedback(_msg) -> None:
+            heard[0] = time.monotonic()
 
         try:
-            self._wait(finished_or_gone, self.config.plan_deadline_s + 30.0, "a plan")
+            handle = self._future(self.planner.send_goal_async(goal, feedback_callback=on_feedback),
+                                  10.0, "plan acceptance")
+        except RobotUnavailable as err:
+            if self.canceled():
+                raise
+            return PlanOutcome(None, error=str(err))
+        result_future = handle.get_result_async()
+        silence = self.config.planner_silence_s
+
+        def finished_or_silent() -> bool:
+            return result_future.done() or time.monotonic() - heard[0] > silence
+
+        try:
+            self._wait(finished_or_silent, self.config.plan_deadline_s + silence, "a plan")
         except RobotUnavailable:
             handle.cancel_goal_async()
             raise
         if not result_future.done():
-            return PlanOutcome(None, error="the planner went away while planning (restarting?)")
+            handle.cancel_goal_async()
+            return PlanOutcome(None, error=f"the planner was silent for {silence:.0f} s "
+                                           "(restarted?); planning again")
         result = result_future.result().result
         if result.error_code != Plan.Result.NONE:
             return PlanOutcome(None, error=f"{result.error_code}: {result.error_msg}")
