@@ -50,7 +50,8 @@ class InProcessRobot:
 
     def update_belief(self, action: FetchAction, observation: FetchObservation
                       ) -> ParticleBelief:
-        self.belief = self.filter.update(self.belief_before, action, observation,
+        executed = self.acted[-1] if self.acted else action  # the motion really run
+        self.belief = self.filter.update(self.belief_before, executed, observation,
                                          self.rng).belief
         return self.belief
 
