@@ -186,6 +186,8 @@ def test_recorder_killed_by_sigkill_leaves_a_rejected_bag(tmp_path: Path) -> Non
         recorder = domain.run("-m", "pgp_bag.recorder", "--output", str(bag))
         with GraphProbe(domain.lease.domain_id, domain.env) as probe:
             assert probe.spin_until(lambda: not probe.missing(["bag_recorder"]), 15.0)
+        # The node joins the graph a moment before it opens the bag.
+        wait_for(lambda: any(bag.glob("*.mcap")), 15.0, "the recorder's mcap file")
         os.kill(recorder.pid, signal.SIGKILL)
         recorder.wait(timeout=10)
     finally:
