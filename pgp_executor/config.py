@@ -27,7 +27,7 @@ class ExecutorConfig:
     belief_timeout_s: float = 120.0
     """Longest wait for the belief node's answer to an update."""
     seed: int = 0
-    """Base seed of the planning calls (step i uses seed + i)."""
+    """Base seed of the planning calls (call i uses seed + i)."""
 
     def __post_init__(self) -> None:
         for name in ("num_simulations", "max_steps", "plan_deadline_s", "planner_silence_s",

@@ -79,6 +79,7 @@ class RosRobot:
         self.history: list[HistoryStep] = []  # planner observations, for Plan goals
         self._frame_msg: Observation | None = None
         self._executed: FetchAction | None = None
+        self._plan_calls = 0
         self._belief_msg: Belief | None = None
 
     # ----- subscriptions -----
@@ -188,10 +189,11 @@ class RosRobot:
             raise RobotUnavailable(f"unusable belief: {err.reason}") from err
 
     def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome:
+        self._plan_calls += 1  # a new seed per call: a replan must not repeat a failed plan
         goal = Plan.Goal(belief=self._belief_msg, initial_observation=self._initial,
                          history=list(self.history), num_simulations=self.num_simulations,
                          deadline=to_duration(self.config.plan_deadline_s), method=self.method,
-                         seed=self.config.seed + len(self.history) + 1)
+                         seed=self.config.seed + self._plan_calls)
         names = list(self.limits.names)
         goal.joint_state = JointState(name=names, position=self.joints().tolist())
         if not self.planner.wait_for_server(timeout_sec=10.0):

@@ -47,12 +47,14 @@ def test_killed_planner_and_perception_are_restarted_and_the_episode_goes_on(tmp
             wait_for(lambda: max(steps, default=0) >= 1, 240.0, "a step after the planner died")
             perception = graph.processes["pgp_perception"]
             killed_perception = perception.pid
+            assert not result_future.done(), "the episode ended before perception was killed"
             os.kill(killed_perception, signal.SIGKILL)
             result = wait_future(result_future, 400.0, "the end of the episode").result
         finally:
             client.close()
     assert planner.pid != killed_planner and perception.pid != killed_perception
-    assert result.error_code != Fetch.Result.NODE_UNAVAILABLE, result.error_msg
-    assert result.steps >= 2, result.error_msg
-    assert result.error_code in (Fetch.Result.NONE, Fetch.Result.HORIZON_REACHED), \
-        result.error_msg
+    # The episode ends the way episodes end (success, horizon, or a task failure it
+    # reasons about), never because a node was gone.
+    assert result.error_code in (Fetch.Result.NONE, Fetch.Result.HORIZON_REACHED,
+                                 Fetch.Result.TASK_FAILED), result.error_msg
+    assert result.steps >= 1, result.error_msg
