@@ -20,6 +20,9 @@ class ExecutorConfig:
     planner_silence_s: float = 15.0
     """A planner that sends no feedback for this long (it sends one per simulation) is
     taken to have died: the executor plans again with the restarted one."""
+    answer_timeout_s: float = 30.0
+    """Longest wait for another node's acceptance of a goal, a service answer or a first
+    message; generous, as five nodes on two busy cores can take seconds to answer."""
     trajectory_timeout_s: float = 60.0
     """Longest wait for one trajectory (simulated time runs at about real time)."""
     perception_timeout_s: float = 60.0
@@ -31,6 +34,7 @@ class ExecutorConfig:
 
     def __post_init__(self) -> None:
         for name in ("num_simulations", "max_steps", "plan_deadline_s", "planner_silence_s",
-                     "trajectory_timeout_s", "perception_timeout_s", "belief_timeout_s"):
+                     "answer_timeout_s", "trajectory_timeout_s", "perception_timeout_s",
+                     "belief_timeout_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")

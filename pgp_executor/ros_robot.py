@@ -14,13 +14,13 @@ import numpy as np
 from pgp_interfaces.action import FollowTrajectory, Plan
 from pgp_interfaces.msg import Belief, DetectionArray, HistoryStep, Observation, SuctionState
 from pgp_interfaces.srv import SetSuction
-from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import Image, JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from pgp_executor.action_client import RaceFreeActionClient
 from pgp_executor.config import ExecutorConfig
 from pgp_executor.loop import ActOutcome, PlanOutcome
 from pgp_executor.motion import MotionError, MotionPlanner, Segment
@@ -71,9 +71,11 @@ class RosRobot:
             node.create_subscription(msg_type, topic, self._keeper(name), qos,
                                      callback_group=group)
         self.update_pub = node.create_publisher(HistoryStep, "/belief/update", 10)
-        self.trajectory = ActionClient(node, FollowTrajectory, "/arm_controller/follow_trajectory",
-                                       callback_group=group)
-        self.planner = ActionClient(node, Plan, "/pgp_planner/plan", callback_group=group)
+        self.trajectory = RaceFreeActionClient(node, FollowTrajectory,
+                                              "/arm_controller/follow_trajectory",
+                                              callback_group=group)
+        self.planner = RaceFreeActionClient(node, Plan, "/pgp_planner/plan",
+                                           callback_group=group)
         self.suction = node.create_client(SetSuction, "/suction/set", callback_group=group)
         self.belief_reset = node.create_client(Trigger, "/belief/reset", callback_group=group)
         self.history: list[HistoryStep] = []  # planner observations, for Plan goals
@@ -120,7 +122,8 @@ class RosRobot:
         return self.node.get_clock().now().nanoseconds * 1e-9
 
     def joints(self) -> np.ndarray:
-        msg = self._wait(lambda: self.latest("joints"), 10.0, "joint states")
+        msg = self._wait(lambda: self.latest("joints"), self.config.answer_timeout_s,
+                         "joint states from sim_bridge")
         names = list(msg.name)
         return np.array([msg.position[names.index(n)] for n in self.limits.names])
 
@@ -140,7 +143,8 @@ class RosRobot:
 
         detections, (rgb_msg, depth_msg) = self._wait(
             ready, self.config.perception_timeout_s, "detections of a fresh frame")
-        suction = self._wait(lambda: self.latest("suction"), 10.0, "the suction state")
+        suction = self._wait(lambda: self.latest("suction"), self.config.answer_timeout_s,
+                             "the suction state from sim_bridge")
         rgb, depth = image_to_numpy(rgb_msg), image_to_numpy(depth_msg)
         mask = np.zeros(depth.shape, dtype=bool)
         for detection in detections.detections:
@@ -159,7 +163,8 @@ class RosRobot:
         """The belief node's belief, rebuilt from perception for this episode."""
         self.history = []
         seen = self._latest["belief"].count
-        self._future(self.belief_reset.call_async(Trigger.Request()), 10.0, "belief reset")
+        self._future(self.belief_reset.call_async(Trigger.Request()), self.config.answer_timeout_s,
+                     "pgp_belief to reset the belief")
         self._wait(lambda: self._latest["belief"].count > seen, self.config.belief_timeout_s,
                    "the initial belief")
         return self.belief_from_msg(self.latest("belief"))
@@ -196,7 +201,7 @@ class RosRobot:
                          seed=self.config.seed + self._plan_calls)
         names = list(self.limits.names)
         goal.joint_state = JointState(name=names, position=self.joints().tolist())
-        if not self.planner.wait_for_server(timeout_sec=10.0):
+        if not self.planner.wait_for_server(timeout_sec=self.config.answer_timeout_s):
             return PlanOutcome(None, error="the planner is not available")
         start = time.monotonic()
         heard = [time.monotonic()]  # the planner's feedback is its heartbeat
@@ -206,7 +211,8 @@ class RosRobot:
 
         try:
             handle = self._future(self.planner.send_goal_async(goal, feedback_callback=on_feedback),
-                                  10.0, "plan acceptance")
+                                  self.config.answer_timeout_s,
+                                  "pgp_planner to accept the Plan goal")
         except RobotUnavailable as err:
             if self.canceled():
                 raise
@@ -249,7 +255,7 @@ class RosRobot:
             self._guarded_descent(plan.action.joint_goal)
         stage("suction", 0.5)
         response = self._future(self.suction.call_async(SetSuction.Request(enable=plan.suction_on)),
-                                10.0, "the suction service")
+                                self.config.answer_timeout_s, "sim_bridge's suction service")
         stage("retreat", 0.6)
         ok, why = self._follow(plan.lift)
         if not ok:
@@ -275,7 +281,8 @@ class RosRobot:
 
     def _fresh_suction(self) -> SuctionState:
         seen = self._latest["suction"].count
-        self._wait(lambda: self._latest["suction"].count > seen, 10.0, "the suction state")
+        self._wait(lambda: self._latest["suction"].count > seen, self.config.answer_timeout_s,
+                   "the suction state from sim_bridge")
         return self.latest("suction")
 
     def _contact(self) -> bool:
@@ -288,9 +295,10 @@ class RosRobot:
         goal.trajectory.points = [
             JointTrajectoryPoint(positions=q.tolist(), time_from_start=to_duration(t))
             for q, t in zip(segment.positions[1:], segment.times[1:], strict=True)]
-        if not self.trajectory.wait_for_server(timeout_sec=10.0):
+        if not self.trajectory.wait_for_server(timeout_sec=self.config.answer_timeout_s):
             return False, "the trajectory action is not available"
-        handle = self._future(self.trajectory.send_goal_async(goal), 10.0, "trajectory acceptance")
+        handle = self._future(self.trajectory.send_goal_async(goal), self.config.answer_timeout_s,
+                              "sim_bridge to accept the trajectory")
         result_future = handle.get_result_async()
         try:
             self._wait(result_future.done, self.config.trajectory_timeout_s, "the trajectory")

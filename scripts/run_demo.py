@@ -17,11 +17,11 @@ from pathlib import Path
 
 from pgp_interfaces.action import Fetch
 from pgp_interfaces.msg import GroundTruth
-from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
+from pgp_executor.action_client import RaceFreeActionClient
 from pgp_executor.summary_figure import StepPanel, save_summary
 from pgp_launch.config import GraphConfig, load_graph_config
 from pgp_launch.graph import Graph
@@ -101,7 +101,7 @@ def main() -> int:
         client = RosClient(graph.domain_id, name="pgp_demo")
         try:
             watcher = Watcher(client)
-            fetch = ActionClient(client.node, Fetch, "/pgp_executor/fetch")
+            fetch = RaceFreeActionClient(client.node, Fetch, "/pgp_executor/fetch")
             if not fetch.wait_for_server(timeout_sec=60.0):
                 print("the executor's Fetch action never appeared", file=sys.stderr)
                 return 1
