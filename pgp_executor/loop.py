@@ -5,7 +5,10 @@ calls), so the same logic runs against the real graph and in-process. Failures (
 no IK or motion in the scene estimate, a lost grasp) lead to a replan, not a crash; the
 episode ends on believed success, an unrecoverable failure, the horizon, or a cancel.
 Success is judged from the belief (the robot has no ground truth): the last action put
-an object in the goal region that the belief says is the target.
+an object in the goal region that the belief says is the target. The camera does not see
+the goal table, so the filter has no evidence there and can forget what was released on
+it (reinvigorating from perception); the loop also counts what it knows itself: the
+object it released in the goal was a target with the pre-PLACE belief's mass on that.
 """
 
 from __future__ import annotations
@@ -109,17 +112,37 @@ def most_likely(belief: ParticleBelief) -> FetchState:
     return belief.particles[int(np.argmax(belief.weights))]
 
 
+def in_goal(position: np.ndarray, half_extent: float) -> bool:
+    return (abs(position[0] - GOAL_CENTER[0]) <= half_extent
+            and abs(position[1] - GOAL_CENTER[1]) <= half_extent)
+
+
 def target_in_goal_probability(belief: ParticleBelief, half_extent: float) -> float:
     """Belief mass of the states in which a target object lies in the goal region."""
     assert belief.weights is not None
     mass = 0.0
     for state, weight in zip(belief.particles, belief.weights, strict=True):
-        if any(o.is_target and i != state.held
-               and abs(o.position[0] - GOAL_CENTER[0]) <= half_extent
-               and abs(o.position[1] - GOAL_CENTER[1]) <= half_extent
+        if any(o.is_target and i != state.held and in_goal(o.position, half_extent)
                for i, o in enumerate(state.objects)):
             mass += float(weight)
     return mass / max(float(np.sum(belief.weights)), 1e-12)
+
+
+def held_target_probability(belief: ParticleBelief) -> float:
+    """Belief mass of the states in which the cup holds a target object."""
+    assert belief.weights is not None
+    mass = sum(float(w) for state, w in zip(belief.particles, belief.weights, strict=True)
+               if state.held >= 0 and state.objects[state.held].is_target)
+    return mass / max(float(np.sum(belief.weights)), 1e-12)
+
+
+def released_target_probability(belief: ParticleBelief, action: FetchAction,
+                                half_extent: float) -> float:
+    """What a successful PLACE tells by itself: the probability (under the belief before
+    it) that a target was released in the goal region."""
+    if action.kind != PLACE or not in_goal(action.place_position, half_extent):
+        return 0.0
+    return held_target_probability(belief)
 
 
 class FetchLoop:
@@ -154,6 +177,7 @@ class FetchLoop:
                     return self._end(result, Outcome.TASK_FAILED, f"planning: {plan.error}")
                 continue
             self.on_state(State.ACT)
+            released = released_target_probability(belief, plan.action, cfg.goal_half_extent)
             act = robot.act(plan.action, most_likely(belief))
             if not act.success and not act.moved:
                 failures += 1  # nothing happened: plan again from the same belief
@@ -168,6 +192,8 @@ class FetchLoop:
             history = history.extended([plan.action], [observation])
             result.history = history
             p_goal = target_in_goal_probability(belief, cfg.goal_half_extent)
+            if act.success:
+                p_goal = max(p_goal, released)
             summary = StepSummary(len(result.steps) + 1, plan.action, plan.value, plan.seconds,
                                   act, len(belief), p_goal)
             result.steps.append(summary)

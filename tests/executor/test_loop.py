@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from pgp_executor.loop import (
+    ActOutcome,
     FetchLoop,
     LoopConfig,
     Outcome,
@@ -14,8 +15,16 @@ from pgp_executor.loop import (
     target_in_goal_probability,
 )
 from pgp_executor.motion import Failure, MotionError
-from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction
-from pgp_planner.pomcpow import FastRng
+from pgp_planner.domains.fetch.types import (
+    PICK,
+    PLACE,
+    FetchAction,
+    FetchObservation,
+    FetchState,
+    ObjectPose,
+)
+from pgp_planner.pomcpow import FastRng, ParticleBelief
+from pgp_world.fixtures import GOAL_CENTER
 from pgp_world.motion import CollisionChecker
 from tests.executor.in_process_robot import InProcessRobot
 
@@ -111,3 +120,48 @@ def test_repeated_plan_failures_end_the_episode_with_a_reason():
         robot.close()
     assert result.outcome is Outcome.TASK_FAILED
     assert "planner down" in result.message and not result.steps
+
+
+def _scene(held: int) -> FetchState:
+    """A drill (target) hidden in the cabinet and a box; held: which one is on the cup."""
+    drill = ObjectPose("drill", True, np.array([0.65, 0.0, 0.65]), 0.0,
+                       np.array([0.135, 0.05, 0.105]))
+    box = ObjectPose("box", False, np.array([0.5, 0.0, 0.66]), 0.0, np.array([0.06, 0.1, 0.12]))
+    return FetchState((drill, box), held, np.zeros(6))
+
+
+class ForgetfulBelief:
+    """A robot whose filter forgets what it released on the goal table, as a filter does
+    that reinvigorates from a camera that cannot see the goal: after the PLACE its belief
+    has the target hidden in the cabinet again."""
+
+    def __init__(self, held: int) -> None:
+        self.held = held
+
+    def observe(self) -> FetchObservation:
+        return FetchObservation(np.zeros((64, 64, 3), np.uint8), np.zeros((64, 64), np.float32),
+                                False)
+
+    def initial_belief(self) -> ParticleBelief:
+        return ParticleBelief([_scene(self.held)] * 4, np.full(4, 0.25))
+
+    def update_belief(self, action, observation) -> ParticleBelief:
+        return ParticleBelief([_scene(-1)] * 4, np.full(4, 0.25))
+
+    def plan(self, belief, history) -> PlanOutcome:
+        place = np.array([GOAL_CENTER[0], GOAL_CENTER[1], 0.53])
+        return PlanOutcome(FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), place, 0.0,
+                                       np.zeros(6), np.zeros((1, 6))))
+
+    def act(self, action, estimate) -> ActOutcome:
+        return ActOutcome(True, False)
+
+
+def test_releasing_the_held_target_in_the_goal_is_a_success_the_filter_cannot_forget():
+    result = FetchLoop(LoopConfig(max_steps=3)).run(ForgetfulBelief(held=0))
+    assert result.outcome is Outcome.SUCCESS, result.message
+    assert len(result.steps) == 1 and result.steps[0].target_in_goal_probability == 1.0
+    # A box released in the goal is no success.
+    result = FetchLoop(LoopConfig(max_steps=3)).run(ForgetfulBelief(held=1))
+    assert result.outcome is Outcome.HORIZON_REACHED
+    assert all(s.target_in_goal_probability == 0.0 for s in result.steps)
