@@ -8,7 +8,9 @@ The result is a sequence of timed joint segments and suction switches.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,6 +116,26 @@ class MotionPlanner:
             return None
         return timed(np.stack([joints, target]), self.timing.contact_speed,
                      self.timing.min_segment_s)
+
+    def guarded_descent(self, action: FetchAction, touching: Callable[[], bool],
+                        follow: Callable[[Segment], bool]) -> FetchAction:
+        """Probe further down from the planned contact while the cup touches nothing
+        (perception puts top faces ~1 cm off); the PICK as executed: joint_goal and
+        contact_point where the cup stopped, so the belief's filter replays the grasp the
+        cup really made (a probe can land on another, lower object) instead of the
+        planned one."""
+        joints = action.joint_goal
+        for _ in range(self.timing.probe_steps):
+            if touching():
+                break
+            segment = self.lowered(joints, self.timing.probe_step)
+            if segment is None or not follow(segment):
+                break
+            joints = segment.positions[-1]
+        if joints is action.joint_goal:
+            return action
+        tip, _ = self.domain.world.tool_pose(joints)
+        return dataclasses.replace(action, contact_point=tip, joint_goal=joints)
 
     def _realise(self, state: FetchState, action: FetchAction, seed: int) -> FetchAction:
         domain = self.domain

@@ -252,7 +252,9 @@ class RosRobot:
         if not ok:
             return ActOutcome(False, self._contact(), f"approach: {why}")
         if plan.suction_on:
-            self._guarded_descent(plan.action.joint_goal)
+            self._executed = self.motion.guarded_descent(
+                plan.action, lambda: self._fresh_suction().grasp_contact,
+                lambda segment: self._follow(segment)[0])
         stage("suction", 0.5)
         response = self._future(self.suction.call_async(SetSuction.Request(enable=plan.suction_on)),
                                 self.config.answer_timeout_s, "sim_bridge's suction service")
@@ -266,18 +268,6 @@ class RosRobot:
         if plan.suction_on and not holding:
             return ActOutcome(False, self._contact(), "grasp lost during the lift")
         return ActOutcome(True, self._contact())
-
-    def _guarded_descent(self, joints: np.ndarray) -> None:
-        """Probe further down while the cup touches nothing (perception puts tops ~1 cm
-        off); the lift afterwards goes back to the planned approach from wherever it is."""
-        timing = self.motion.timing
-        for _ in range(timing.probe_steps):
-            if self._fresh_suction().grasp_contact:
-                return
-            segment = self.motion.lowered(joints, timing.probe_step)
-            if segment is None or not self._follow(segment)[0]:
-                return
-            joints = segment.positions[-1]
 
     def _fresh_suction(self) -> SuctionState:
         seen = self._latest["suction"].count

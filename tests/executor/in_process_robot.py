@@ -70,19 +70,25 @@ class InProcessRobot:
             plan = self.motion.plan(estimate, action)
         except MotionError as err:
             return ActOutcome(False, self.sim.world.grasp_contact, str(err), moved=False)
-        self.acted.append(plan.action)
         self._follow(plan.approach)
+        executed = plan.action
+        if plan.suction_on:
+            executed = self.motion.guarded_descent(plan.action,
+                                                   lambda: self.sim.world.grasp_contact,
+                                                   self._follow)
+        self.acted.append(executed)
         suction = self.sim.set_suction(plan.suction_on)
         self._follow(plan.lift)
         held = self.sim.world.holding
         ok = suction.success and (held == plan.suction_on)
         return ActOutcome(ok, self.sim.world.grasp_contact, "" if ok else "grasp failed")
 
-    def _follow(self, segment: Segment) -> None:
+    def _follow(self, segment: Segment) -> bool:
         plan = JointTrajectoryPlan(segment.times[1:], segment.positions[1:])
         execution = self.sim.start_trajectory(plan)
         while execution.status is TrajectoryStatus.RUNNING:
             self.sim.advance_to(self.sim.sim_time + 0.05)
+        return execution.status is TrajectoryStatus.SUCCEEDED
 
     def close(self) -> None:
         self.sim.close()

@@ -15,6 +15,8 @@ from pgp_executor.loop import (
     target_in_goal_probability,
 )
 from pgp_executor.motion import Failure, MotionError
+from pgp_planner.domains.fetch.sampling import sample_pick
+from pgp_planner.domains.fetch.scene import state_from_world
 from pgp_planner.domains.fetch.types import (
     PICK,
     PLACE,
@@ -165,3 +167,30 @@ def test_releasing_the_held_target_in_the_goal_is_a_success_the_filter_cannot_fo
     result = FetchLoop(LoopConfig(max_steps=3)).run(ForgetfulBelief(held=1))
     assert result.outcome is Outcome.HORIZON_REACHED
     assert all(s.target_in_goal_probability == 0.0 for s in result.steps)
+
+
+def test_the_belief_hears_of_the_grasp_the_guarded_descent_really_made():
+    """The estimate puts box 1 1 cm too high: the cup probes down to the real top face,
+    and the action handed to the filter has the cup where it really touched."""
+    robot = InProcessRobot(seed=3)
+    try:
+        truth = state_from_world(robot.sim.world)
+        box = truth.objects[1]
+        up = np.array([0.0, 0.0, 0.01])
+        raised = ObjectPose(box.class_name, box.is_target, box.position + up, box.yaw, box.size)
+        estimate = FetchState((truth.objects[0], raised, *truth.objects[2:]), -1,
+                              robot.sim.world.joint_positions())
+        domain = robot.motion.domain
+        domain.show(estimate)
+        action = sample_pick(domain.world, domain.planner, estimate, FastRng(1), domain.config,
+                             index=1)
+        assert action is not None
+        outcome = robot.act(action, estimate)
+        executed = robot.acted[-1]
+    finally:
+        robot.close()
+    assert outcome.success, outcome.error
+    top = box.position[2] + box.size[2] / 2
+    assert executed.contact_point[2] < action.contact_point[2] - 0.005
+    assert abs(executed.contact_point[2] - top) < 0.004
+    np.testing.assert_allclose(executed.contact_point[:2], action.contact_point[:2], atol=2e-3)
