@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,6 +20,7 @@ from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.sampling import DOWN, realise_pick, realise_place, release_tip
 from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
+from pgp_world.fixtures import GOAL_CENTER
 
 
 class Failure(enum.Enum):
@@ -53,6 +55,46 @@ class MotionTiming:
 
 
 @dataclass(frozen=True)
+class PlaceNudges:
+    """A PLACE whose release collides (or has no motion) in the scene estimate is tried
+    again at nearby poses before it counts as failed: the estimate is a particle ~1 cm
+    off, so the planner's exact pose often touches a neighbour by a few millimetres."""
+
+    step: float = 0.015
+    """Spacing (m) of the rings of nearby centres ..."""
+    rings: int = 2
+    """... and how many rings (8 centres on ring k: k * step away along x, y, diagonals)."""
+    yaw_offsets: tuple[float, ...] = (0.0, math.pi / 2, -math.pi / 2)
+    """Yaw changes tried at each centre."""
+    max_motion_tries: int = 8
+    """Clear release poses whose motion is planned, at most (each may take an RRT)."""
+
+
+def nudged_places(position: np.ndarray, dyaw: float, nudges: PlaceNudges,
+                  goal_half_extent: tuple[float, float]) -> list[tuple[np.ndarray, float]]:
+    """The planned (position, dyaw) then nearby ones, nearest first, every one on the
+    same side of the goal region's border (the PLACE sampler's) as the planned one: a box
+    nudged onto the goal would fail the task, a target nudged off it would miss."""
+    half = np.asarray(goal_half_extent)
+
+    def in_goal(xy: np.ndarray) -> bool:
+        return bool(np.all(np.abs(xy - np.asarray(GOAL_CENTER)) <= half + 1e-9))
+
+    goal = in_goal(position[:2])
+    offsets = [np.zeros(2)] + [
+        k * nudges.step * np.array([dx, dy]) for k in range(1, nudges.rings + 1)
+        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))]
+    out = []
+    for offset in offsets:
+        xy = position[:2] + offset
+        if in_goal(xy) != goal:
+            continue
+        for turn in nudges.yaw_offsets:
+            out.append((np.array([*xy, position[2]]), float(np.angle(np.exp(1j * (dyaw + turn))))))
+    return out
+
+
+@dataclass(frozen=True)
 class Segment:
     """Joint waypoints with times from the segment's start (the first row is the start)."""
 
@@ -84,9 +126,11 @@ class MotionPlanner:
     """Plans executions in a private world showing the scene estimate."""
 
     def __init__(self, fetch_config: FetchConfig | None = None,
-                 timing: MotionTiming | None = None, scenario: str = "known_classes") -> None:
+                 timing: MotionTiming | None = None, scenario: str = "known_classes",
+                 nudges: PlaceNudges | None = None) -> None:
         self.domain = FetchDomain(fetch_config, scenario=scenario)
         self.timing = timing or MotionTiming()
+        self.nudges = nudges or PlaceNudges()
 
     def plan(self, estimate: FetchState, action: FetchAction, seed: int = 0) -> ExecutionPlan:
         """The execution of action from estimate (which holds the real joints)."""
@@ -152,18 +196,37 @@ class MotionPlanner:
             realised = realise_pick(world, planner, state, action.object_index,
                                     action.contact_point, action.contact_normal, config, seed)
         else:
-            if state.held < 0:
-                raise MotionError(Failure.INVALID_ACTION, "PLACE with nothing held")
-            release = release_tip(world, state, action.place_position, action.place_dyaw,
-                                  config)
-            if release is None:
-                raise MotionError(Failure.INVALID_ACTION,
-                                  "the released object would collide in the scene estimate")
-            if world.inverse_kinematics(*release, seed=state.joints) is None:
-                raise MotionError(Failure.NO_IK_SOLUTION, "release pose out of reach")
-            realised = realise_place(world, planner, state, action.place_position,
-                                     action.place_dyaw, config, seed)
+            realised = self._realise_place(state, action, seed)
         if realised is None:
             raise MotionError(Failure.NO_MOTION_PLAN,
                               "no collision-free approach, descent and lift in the estimate")
         return realised
+
+    def _realise_place(self, state: FetchState, action: FetchAction, seed: int
+                       ) -> FetchAction | None:
+        """The planned PLACE, else the nearest nudged one that is clear and has a motion."""
+        if state.held < 0:
+            raise MotionError(Failure.INVALID_ACTION, "PLACE with nothing held")
+        world, planner, config = self.domain.world, self.domain.planner, self.domain.config
+        clear, reachable, tries = 0, 0, 0
+        for position, dyaw in nudged_places(action.place_position, action.place_dyaw,
+                                            self.nudges, config.place_goal_half_extent):
+            release = release_tip(world, state, position, dyaw, config)
+            if release is None:
+                continue
+            clear += 1
+            if world.inverse_kinematics(*release, seed=state.joints) is None:
+                continue
+            reachable += 1
+            realised = realise_place(world, planner, state, position, dyaw, config, seed)
+            if realised is not None:
+                return realised
+            tries += 1
+            if tries >= self.nudges.max_motion_tries:
+                break
+        if not clear:
+            raise MotionError(Failure.INVALID_ACTION, "the released object would collide in "
+                              "the scene estimate, at the planned pose and every nudged one")
+        if not reachable:
+            raise MotionError(Failure.NO_IK_SOLUTION, "release pose out of reach")
+        return None

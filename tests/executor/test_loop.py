@@ -14,8 +14,8 @@ from pgp_executor.loop import (
     State,
     target_in_goal_probability,
 )
-from pgp_executor.motion import Failure, MotionError
-from pgp_planner.domains.fetch.sampling import sample_pick
+from pgp_executor.motion import Failure, MotionError, PlaceNudges, nudged_places
+from pgp_planner.domains.fetch.sampling import release_tip, sample_pick
 from pgp_planner.domains.fetch.scene import state_from_world
 from pgp_planner.domains.fetch.types import (
     PICK,
@@ -26,7 +26,7 @@ from pgp_planner.domains.fetch.types import (
     ObjectPose,
 )
 from pgp_planner.pomcpow import FastRng, ParticleBelief
-from pgp_world.fixtures import GOAL_CENTER
+from pgp_world.fixtures import GOAL_CENTER, SHELF_TOP
 from pgp_world.motion import CollisionChecker
 from tests.executor.in_process_robot import InProcessRobot
 
@@ -194,3 +194,44 @@ def test_the_belief_hears_of_the_grasp_the_guarded_descent_really_made():
     assert executed.contact_point[2] < action.contact_point[2] - 0.005
     assert abs(executed.contact_point[2] - top) < 0.004
     np.testing.assert_allclose(executed.contact_point[:2], action.contact_point[:2], atol=2e-3)
+
+
+def test_nudged_places_keep_to_their_side_of_the_goal_border():
+    nudges = PlaceNudges(step=0.02, rings=2)
+    half = (0.07, 0.07)
+    edge = np.array([GOAL_CENTER[0] + 0.06, GOAL_CENTER[1], 0.5])  # 1 cm inside the goal
+    places = nudged_places(edge, 0.0, nudges, half)
+    np.testing.assert_allclose(places[0][0], edge)  # the planned pose first
+    assert all(abs(p[0] - GOAL_CENTER[0]) <= 0.07 + 1e-9 for p, _ in places)
+    outside = edge + np.array([0.02, 0.0, 0.0])  # 1 cm outside
+    assert all(abs(p[0] - GOAL_CENTER[0]) > 0.07 for p, _ in
+               nudged_places(outside, 0.0, nudges, half))
+    distances = [np.linalg.norm(p[:2] - edge[:2]) for p, _ in places]
+    assert distances == sorted(distances)
+
+
+def test_a_place_touching_a_neighbour_in_the_estimate_is_nudged_clear(robot):
+    """The planned release overlaps the next box by a few millimetres: the executor
+    places it at the nearest clear pose instead of failing the action."""
+    domain = robot.motion.domain
+    estimate = robot.initial_belief().particles[0]
+    domain.show(estimate)
+    pick = sample_pick(domain.world, domain.planner, estimate, FastRng(2), domain.config)
+    assert pick is not None
+    holding, _, _, _ = domain.step(estimate, pick, FastRng(0))
+    assert holding.held >= 0
+    other = next(o for i, o in enumerate(holding.objects) if i != holding.held
+                 and abs(o.position[0] - 0.55) < 0.15)
+    held = holding.objects[holding.held]
+    # Beside the neighbour, overlapping it by 3 mm along y.
+    gap = (other.size[1] + held.size[1]) / 2 - 0.003
+    planned = FetchAction(PLACE, -1, np.zeros(3), np.zeros(3),
+                          np.array([other.position[0], other.position[1] + gap,
+                                    SHELF_TOP + held.size[2] / 2 + domain.config.place_drop]),
+                          -held.yaw + other.yaw, np.zeros(6), np.zeros((0, 6)))
+    assert release_tip(domain.world, holding, planned.place_position, planned.place_dyaw,
+                       domain.config) is None  # the planned pose collides
+    plan = robot.motion.plan(holding, planned)
+    moved = np.linalg.norm(plan.action.place_position[:2] - planned.place_position[:2])
+    assert 0.0 < moved <= 2 * 0.015 * np.sqrt(2) + 1e-9
+    assert not plan.suction_on
