@@ -18,7 +18,13 @@ import numpy as np
 
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
-from pgp_planner.domains.fetch.sampling import DOWN, realise_pick, realise_place, release_tip
+from pgp_planner.domains.fetch.sampling import (
+    DOWN,
+    contact_on_top,
+    realise_pick,
+    realise_place,
+    release_tip,
+)
 from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
 from pgp_world.fixtures import GOAL_CENTER
 
@@ -52,6 +58,18 @@ class MotionTiming:
     probe_steps: int = 3
     """... and how many probes before the grasp counts as failed."""
     min_segment_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class PickAim:
+    """Where the cup goes when the planner's contact misses the top face in the scene
+    estimate (the planner chose it in its own particle, which may put the object cm
+    away): the face point nearest its centre where the whole cup fits, on this grid."""
+
+    grid: int = 5
+    """Points per side of the grid over the face ..."""
+    extent: float = 0.4
+    """... spanning this fraction of the object's size either side of its centre."""
 
 
 @dataclass(frozen=True)
@@ -127,10 +145,11 @@ class MotionPlanner:
 
     def __init__(self, fetch_config: FetchConfig | None = None,
                  timing: MotionTiming | None = None, scenario: str = "known_classes",
-                 nudges: PlaceNudges | None = None) -> None:
+                 nudges: PlaceNudges | None = None, aim: PickAim | None = None) -> None:
         self.domain = FetchDomain(fetch_config, scenario=scenario)
         self.timing = timing or MotionTiming()
         self.nudges = nudges or PlaceNudges()
+        self.aim = aim or PickAim()
 
     def plan(self, estimate: FetchState, action: FetchAction, seed: int = 0) -> ExecutionPlan:
         """The execution of action from estimate (which holds the real joints)."""
@@ -191,16 +210,38 @@ class MotionPlanner:
             if not 0 <= action.object_index < len(state.objects):
                 raise MotionError(Failure.INVALID_ACTION,
                                   f"object_index {action.object_index} not in the scene")
-            if world.inverse_kinematics(action.contact_point, DOWN, seed=state.joints) is None:
+            point, normal = self._aimed(state, action)
+            if world.inverse_kinematics(point, DOWN, seed=state.joints) is None:
                 raise MotionError(Failure.NO_IK_SOLUTION, "contact point out of reach")
-            realised = realise_pick(world, planner, state, action.object_index,
-                                    action.contact_point, action.contact_normal, config, seed)
+            realised = realise_pick(world, planner, state, action.object_index, point, normal,
+                                    config, seed)
         else:
             realised = self._realise_place(state, action, seed)
         if realised is None:
             raise MotionError(Failure.NO_MOTION_PLAN,
                               "no collision-free approach, descent and lift in the estimate")
         return realised
+
+    def _aimed(self, state: FetchState, action: FetchAction) -> tuple[np.ndarray, np.ndarray]:
+        """The planned contact if the cup fits the estimate's top face there, else the
+        face point nearest the object's centre where it fits (PickAim); the World shows
+        the estimate."""
+        world, config = self.domain.world, self.domain.config
+        index, pose = action.object_index, state.objects[action.object_index]
+        top = float(pose.position[2] + pose.size[2] / 2)
+        if contact_on_top(world, index, action.contact_point[:2], top, config) is not None:
+            return action.contact_point, action.contact_normal
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        steps = np.linspace(-self.aim.extent, self.aim.extent, self.aim.grid)
+        for fx, fy in sorted(((fx, fy) for fx in steps for fy in steps),
+                             key=lambda f: f[0] ** 2 + f[1] ** 2):
+            lx, ly = fx * pose.size[0], fy * pose.size[1]
+            xy = pose.position[:2] + np.array([c * lx - s * ly, s * lx + c * ly])
+            contact = contact_on_top(world, index, xy, top, config)
+            if contact is not None:
+                return contact
+        raise MotionError(Failure.INVALID_ACTION,
+                          f"object {index} has no top face the cup fits in the scene estimate")
 
     def _realise_place(self, state: FetchState, action: FetchAction, seed: int
                        ) -> FetchAction | None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,7 @@ from pgp_executor.loop import (
     target_in_goal_probability,
 )
 from pgp_executor.motion import Failure, MotionError, PlaceNudges, nudged_places
-from pgp_planner.domains.fetch.sampling import release_tip, sample_pick
+from pgp_planner.domains.fetch.sampling import contact_on_top, release_tip, sample_pick
 from pgp_planner.domains.fetch.scene import state_from_world
 from pgp_planner.domains.fetch.types import (
     PICK,
@@ -235,3 +237,30 @@ def test_a_place_touching_a_neighbour_in_the_estimate_is_nudged_clear(robot):
     moved = np.linalg.norm(plan.action.place_position[:2] - planned.place_position[:2])
     assert 0.0 < moved <= 2 * 0.015 * np.sqrt(2) + 1e-9
     assert not plan.suction_on
+
+
+def test_a_pick_contact_off_the_estimated_face_is_re_aimed_at_its_centre():
+    """The planner's particle put box 1 several cm from where the executor's estimate (here
+    the true scene) has it: the cup goes to the estimated face, and the grasp holds."""
+    robot = InProcessRobot(seed=3)
+    try:
+        estimate = FetchState(state_from_world(robot.sim.world).objects, -1,
+                              robot.sim.world.joint_positions())
+        domain = robot.motion.domain
+        domain.show(estimate)
+        pick = sample_pick(domain.world, domain.planner, estimate, FastRng(1), domain.config,
+                           index=1)
+        assert pick is not None
+        box = estimate.objects[1]
+        reach = np.max(box.size[:2]) / 2 + 0.03  # beyond the face whatever the yaw
+        off = np.array([box.position[0] - reach, box.position[1], pick.contact_point[2]])
+        missed = dataclasses.replace(pick, contact_point=off)
+        domain.show(estimate)
+        top = box.position[2] + box.size[2] / 2
+        assert contact_on_top(domain.world, 1, off[:2], top, domain.config) is None
+        outcome = robot.act(missed, estimate)
+        aimed = robot.acted[-1]
+    finally:
+        robot.close()
+    assert outcome.success, outcome.error
+    assert np.linalg.norm(aimed.contact_point[:2] - box.position[:2]) < 0.02
