@@ -83,6 +83,8 @@ class LoopConfig:
     success_probability: float = 0.5
     """Belief mass on 'a target rests in the goal region' that counts as success."""
     goal_half_extent: float = 0.1
+    estimate_class_mismatch: float = 0.1
+    """Scene estimate (weighted medoid): metres a differing class or grasp counts as."""
     deadline_s: float | None = None
     """Wall-time limit of the episode."""
 
@@ -106,10 +108,23 @@ class EpisodeResult:
     message: str = ""
 
 
-def most_likely(belief: ParticleBelief) -> FetchState:
-    """The particle of largest weight: the executor's scene estimate."""
+def scene_estimate(belief: ParticleBelief, class_mismatch: float) -> FetchState:
+    """The executor's scene estimate: the weighted medoid particle, the one whose objects
+    are nearest (summed centre distances, plus class_mismatch metres per differing class
+    or grasp) to the belief's other particles. Not the largest weight: after resampling the
+    weights are uniform and that would be whichever particle comes first."""
     assert belief.weights is not None
-    return belief.particles[int(np.argmax(belief.weights))]
+    states, weights = belief.particles, np.asarray(belief.weights, dtype=float)
+    count = len(states[0].objects)
+    if any(len(s.objects) != count for s in states):
+        return states[int(np.argmax(weights))]
+    centres = np.array([[o.position for o in s.objects] for s in states])  # (n, k, 3)
+    classes = np.array([[o.class_name for o in s.objects] for s in states])
+    held = np.array([s.held for s in states])
+    distance = np.linalg.norm(centres[:, None] - centres[None], axis=-1).sum(axis=-1)
+    distance += class_mismatch * (classes[:, None] != classes[None]).sum(axis=-1)
+    distance += class_mismatch * (held[:, None] != held[None])
+    return states[int(np.argmin(distance @ weights))]
 
 
 def in_goal(position: np.ndarray, half_extent: float) -> bool:
@@ -178,7 +193,7 @@ class FetchLoop:
                 continue
             self.on_state(State.ACT)
             released = released_target_probability(belief, plan.action, cfg.goal_half_extent)
-            act = robot.act(plan.action, most_likely(belief))
+            act = robot.act(plan.action, scene_estimate(belief, cfg.estimate_class_mismatch))
             if not act.success and not act.moved:
                 failures += 1  # nothing happened: plan again from the same belief
                 if failures > cfg.max_failed_attempts:

@@ -16,7 +16,14 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from pgp_executor.config import ExecutorConfig
-from pgp_executor.loop import FetchLoop, LoopConfig, Outcome, State, StepSummary, most_likely
+from pgp_executor.loop import (
+    FetchLoop,
+    LoopConfig,
+    Outcome,
+    State,
+    StepSummary,
+    scene_estimate,
+)
 from pgp_executor.motion import MotionPlanner
 from pgp_executor.ros_robot import RobotUnavailable, RosRobot
 from pgp_planner.plan_request import METHODS
@@ -78,7 +85,8 @@ class ExecutorNode(Node):
                                    "no belief yet: the scene estimate comes from /belief")
             self.robot.canceled = lambda: goal_handle.is_cancel_requested
             try:
-                estimate = most_likely(self.robot.belief_from_msg(belief))
+                estimate = scene_estimate(self.robot.belief_from_msg(belief),
+                                          LoopConfig().estimate_class_mismatch)
 
                 def stage(name: str, progress: float) -> None:
                     goal_handle.publish_feedback(Execute.Feedback(stage=name, progress=progress))

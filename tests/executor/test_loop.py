@@ -14,6 +14,7 @@ from pgp_executor.loop import (
     Outcome,
     PlanOutcome,
     State,
+    scene_estimate,
     target_in_goal_probability,
 )
 from pgp_executor.motion import Failure, MotionError, PlaceNudges, nudged_places
@@ -264,3 +265,15 @@ def test_a_pick_contact_off_the_estimated_face_is_re_aimed_at_its_centre():
         robot.close()
     assert outcome.success, outcome.error
     assert np.linalg.norm(aimed.contact_point[:2] - box.position[:2]) < 0.02
+
+
+def test_the_scene_estimate_is_the_central_particle_not_the_first_of_equal_weight():
+    def at(y: float) -> FetchState:
+        drill = ObjectPose("drill", True, np.array([0.65, y, 0.65]), 0.0, np.ones(3) * 0.05)
+        return FetchState((drill,), -1, np.zeros(6))
+
+    outlier, central = at(0.2), at(0.01)
+    belief = ParticleBelief([outlier, at(0.0), central, at(0.02)], np.full(4, 0.25))
+    assert scene_estimate(belief, 0.1) is central
+    heavy = ParticleBelief([outlier, at(0.0), central], np.array([0.9, 0.05, 0.05]))
+    assert scene_estimate(heavy, 0.1) is outlier  # weights still count
