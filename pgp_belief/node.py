@@ -48,6 +48,7 @@ from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.types import FetchState
 from pgp_ros.images import ImageFormatError, image_to_numpy
 from pgp_ros.params import declare_config
+from pgp_ros.seeds import stamp_seed
 from pgp_ros.spin import run_node
 from pgp_world.config import CameraConfig
 from pgp_world.records import CameraIntrinsics
@@ -63,6 +64,7 @@ class BeliefNodeConfig:
     chamfer_sigma: float = 0.01
     red_margin: float = 40.0
     seed: int = 0
+    """With the input's stamp, fixes the draws of a generation or update (see _rng)."""
 
     def __post_init__(self) -> None:
         if min(self.n_particles, self.n_shape, self.n_pose) < 1:
@@ -79,7 +81,6 @@ class BeliefNode(Node):
     def __init__(self) -> None:
         super().__init__("pgp_belief")
         self.config = c = declare_config(self, BeliefNodeConfig)
-        self._rng = np.random.default_rng(c.seed)
         self.generator = BeliefGenerator(
             FetchDomain(scenario="unknown_classes"),
             GeneratorConfig(n_shape=c.n_shape, n_pose=c.n_pose, n_particles=c.n_particles))
@@ -136,6 +137,11 @@ class BeliefNode(Node):
     def _forget(self) -> None:
         self._particles, self._weights = [], np.zeros(0)
 
+    def _rng(self, stamp, stream: int) -> np.random.Generator:
+        """Draws for the input stamped ``stamp``: the same input gives the same belief
+        however many inputs came before it (stream 0: generation, 1: filter update)."""
+        return np.random.default_rng(stamp_seed(self.config.seed, stamp, stream))
+
     def _reject(self, reason: str) -> None:
         self.get_logger().warning(f"input rejected: {reason}")
         self.errors_pub.publish(String(data=reason))
@@ -162,7 +168,8 @@ class BeliefNode(Node):
                          self.config.red_margin)
         self._evidence = found
         if not self._particles:
-            self._particles = self.generator.generate(found, self._rng, self._joints)
+            self._particles = self.generator.generate(found, self._rng(msg.header.stamp, 0),
+                                                     self._joints)
             self._weights = np.full(len(self._particles), 1.0 / len(self._particles))
             self._publish(msg.header.stamp, False)
 
@@ -180,7 +187,8 @@ class BeliefNode(Node):
         camera = CameraModel(CameraIntrinsics(self._info.width, self._info.height, k[0], k[4],
                                               k[2], k[5]), camera.position, camera.rotation)
         result = ParticleFilter(self.generator, camera, self._filter_config).update(
-            self._particles, self._weights, action, frame, self._evidence, self._rng)
+            self._particles, self._weights, action, frame, self._evidence,
+            self._rng(msg.observation.rgb.header.stamp, 1))
         self._particles, self._weights = result.particles, result.weights
         self._publish(msg.observation.rgb.header.stamp, result.reinvigorated)
 

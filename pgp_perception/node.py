@@ -16,6 +16,7 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 from pgp_interfaces.msg import DetectionArray
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -27,6 +28,7 @@ from pgp_perception.messages import FrameRejected, detection_array, frame_arrays
 from pgp_perception.pipeline import Perception, PerceptionConfig
 from pgp_ros.images import numpy_to_image
 from pgp_ros.params import declare_config
+from pgp_ros.seeds import stamp_seed
 from pgp_ros.spin import run_node
 from pgp_world.camera import optical_pose
 from pgp_world.config import CameraConfig
@@ -49,6 +51,7 @@ class PerceptionNodeConfig:
     camera_qz: float = float(_QUAT[2])
     camera_qw: float = float(_QUAT[3])
     seed: int = 0
+    """With the image stamp, fixes a frame's MC-dropout masks and pose draws."""
 
 
 def _stamp_key(header: Header) -> int:
@@ -66,7 +69,6 @@ class PerceptionNode(Node):
         self._quaternion = np.array([c.camera_qx, c.camera_qy, c.camera_qz, c.camera_qw])
         if not np.all(np.isfinite(self._quaternion)) or np.linalg.norm(self._quaternion) < 0.5:
             raise ValueError("camera_q* must be a (near) unit quaternion")
-        self._rng = np.random.default_rng(c.seed)
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -131,7 +133,12 @@ class PerceptionNode(Node):
             self._reject(str(err))
             return
         camera = CameraModel.from_pose(intrinsics, self._position, self._quaternion)
-        objects = self.perception.perceive(rgb, depth, camera, self._rng)
+        # Seeded per frame (node seed + stamp): the same frame gives the same detections
+        # and pose samples however many frames came before. Dropout draws from torch's
+        # global generator, which only this worker thread uses.
+        torch_seed, numpy_seed = stamp_seed(self.config.seed, rgb_msg.header.stamp).spawn(2)
+        torch.manual_seed(int(torch_seed.generate_state(1, np.uint64)[0]))
+        objects = self.perception.perceive(rgb, depth, camera, np.random.default_rng(numpy_seed))
         header = Header(stamp=rgb_msg.header.stamp, frame_id=self.config.world_frame)
         self.detections_pub.publish(detection_array(objects, header))
         self.overlay_pub.publish(numpy_to_image(overlay(rgb, objects), "rgb8",

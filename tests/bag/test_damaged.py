@@ -127,8 +127,20 @@ def test_damaged_bag_is_rejected_with_a_reason(
     assert str(bag) in str(err.value)
 
 
-@pytest.mark.parametrize("damage", [_cut_mcap, _no_metadata], ids=["cut", "no_metadata"])
-def test_player_cli_refuses_damaged_bag_in_one_line(bag: Path, damage: Callable) -> None:
+def _not_a_bag(bag: Path) -> None:
+    shutil.rmtree(bag)
+    bag.write_text("a file where a bag folder should be\n")
+
+
+PLAYER_DAMAGE = [(_cut_mcap, "cut short"), (_no_metadata, "recorder was killed"),
+                 (_unknown_type, "nope_msgs/msg/Nope"), (_not_a_bag, "not a bag folder")]
+
+
+@pytest.mark.parametrize(("damage", "reason"), PLAYER_DAMAGE,
+                         ids=["cut", "no_metadata", "unknown_type", "not_a_bag"])
+def test_player_cli_refuses_damaged_bag_in_one_line(
+    bag: Path, damage: Callable[[Path], None], reason: str
+) -> None:
     damage(bag)
     result = subprocess.run(
         [sys.executable, str(REPO / "scripts" / "play_bag.py"), str(bag)],
@@ -136,6 +148,7 @@ def test_player_cli_refuses_damaged_bag_in_one_line(bag: Path, damage: Callable)
     )
     assert result.returncode == 1
     assert result.stderr.startswith("play_bag: ") and result.stderr.count("\n") == 1
+    assert reason in result.stderr and str(bag) in result.stderr
     assert "Traceback" not in result.stderr
 
 
