@@ -6,20 +6,36 @@ poses_per_class samples from that class's estimator, on the object's cloud from 
 its (slightly eroded, to drop boundary pixels that belong to what lies behind) mask. The
 mean colour inside the mask says whether the object looks red (target) or green, which the
 belief generator uses to reject role-inconsistent classes.
+
+With refine_poses (the default), a few of the estimator's samples per class are ICP-fitted
+to the cloud against the class's exact shape (refine.py); the poses handed on are drawn
+from those fits by their shape likelihood, and p(c | o) is multiplied by each class's best
+shape likelihood, which tells apart the box sizes the detector confuses.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import binary_erosion
 
+from pgp_perception.classes import CLASSES
 from pgp_perception.detector.data import rgbd_tensor
 from pgp_perception.detector.mc_dropout import MCDropoutDetector, load_detector
 from pgp_perception.geometry import CameraModel, masked_cloud
-from pgp_perception.pose.sampler import PoseEstimator
+from pgp_perception.pose.sampler import PoseEstimator, PoseSamples
+from pgp_perception.refine import (
+    Fit,
+    RefineConfig,
+    draw_poses,
+    fuse_class_probabilities,
+    nearest_depth,
+    refine,
+)
+from pgp_world.transforms import yaw_quaternion
 
 
 @dataclass(frozen=True)
@@ -42,6 +58,18 @@ class PerceptionConfig:
     """Objects with fewer valid depth points get no pose samples."""
     red_margin: float = 40.0
     """An object looks red when mean R exceeds mean G by this much (0..255)."""
+    refine_poses: bool = True
+    """ICP-fit pose samples to the class's shape and fuse the shape likelihood into p(c | o).
+    Every class of the object's colour role is fitted, besides those the detector finds
+    likely, so the shape can correct the detector."""
+    refine_starts: int = 4
+    """Estimator samples per class used as ICP starts (plus the mode turned by 90, 180 and
+    270 degrees, since the estimator's worst errors are such turns)."""
+    refine_erode_pixels: int = 2
+    """Mask erosion for the points the shapes are fitted to (edge pixels mix surfaces)."""
+    refined_position_std: float = 0.003
+    refined_yaw_std_deg: float = 2.0
+    """Jitter (m, degrees) of the poses drawn from the fits."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +87,9 @@ class PerceivedObject:
     box: np.ndarray
     score: float
     probabilities: np.ndarray
-    """(C,) p(c | o) over CLASSES."""
+    """(C,) p(c | o) over CLASSES (with the shape likelihood when poses are refined)."""
+    detector_probabilities: np.ndarray
+    """(C,) the detector's own MC-dropout p(c | o), before the shape likelihood."""
     mask: np.ndarray
     """(H, W) bool."""
     looks_red: bool
@@ -72,6 +102,7 @@ class Perception:
     def __init__(self, detector: MCDropoutDetector, poses: PoseEstimator,
                  config: PerceptionConfig) -> None:
         self.detector, self.poses, self.config = detector, poses, config
+        self.refine_config = RefineConfig()
 
     @classmethod
     def load(cls, config: PerceptionConfig, root: Path = Path()) -> Perception:
@@ -83,20 +114,64 @@ class Perception:
         """Objects of one frame (rgb (H, W, 3) uint8, depth (H, W) metres, NaN = none)."""
         cfg = self.config
         found = self.detector.detect(rgbd_tensor(rgb, depth), cfg.mc_samples)
+        near_depth = nearest_depth(depth) if cfg.refine_poses else None
         objects = []
         for d in sorted(found, key=lambda d: float(d.box[0] + d.box[2])):
             mask = d.mask >= cfg.mask_threshold
-            core = binary_erosion(mask, iterations=cfg.erode_pixels) if cfg.erode_pixels else mask
-            cloud = masked_cloud(depth, core if core.sum() >= cfg.min_points else mask, camera)
+            colour = rgb[mask].astype(float).mean(axis=0) if mask.any() else np.zeros(3)
+            looks_red = bool(colour[0] > colour[1] + cfg.red_margin)
+            cloud = self._cloud(depth, mask, cfg.erode_pixels, camera)
+            candidates = np.flatnonzero(d.probabilities >= cfg.min_class_probability)
             poses: list[PoseHypothesis] = []
-            if len(cloud) >= cfg.min_points:
-                for c in np.flatnonzero(d.probabilities >= cfg.min_class_probability):
+            shape_fit: dict[int, float] = {}
+            if len(cloud) < cfg.min_points:
+                pass  # too few depth points for a pose: the object gets no pose samples
+            elif near_depth is None:
+                for c in candidates:
                     s = self.poses.sample(cloud, int(c), cfg.poses_per_class, rng,
                                           cfg.rotation_temperature, cfg.position_std_scale)
                     poses += [PoseHypothesis(int(c), s.positions[i], s.quaternions[i], 1.0)
                               for i in range(cfg.poses_per_class)]
-            colour = rgb[mask].astype(float).mean(axis=0) if mask.any() else np.zeros(3)
-            objects.append(PerceivedObject(d.box, d.score, d.probabilities, mask,
-                                           bool(colour[0] > colour[1] + cfg.red_margin),
-                                           tuple(poses)))
+            else:
+                core = self._cloud(depth, mask, cfg.refine_erode_pixels, camera)
+                core = core if len(core) >= cfg.min_points else cloud
+                same_role = [i for i, c in enumerate(CLASSES) if c.is_target == looks_red]
+                for c in sorted({*map(int, candidates), *same_role}):
+                    fits = self._fits(cloud, core, c, near_depth, camera, rng)
+                    shape_fit[c] = max(f.log_likelihood for f in fits)
+                    positions, yaws = draw_poses(fits, cfg.poses_per_class,
+                                                 cfg.refined_position_std,
+                                                 np.radians(cfg.refined_yaw_std_deg), rng)
+                    poses += [PoseHypothesis(c, position, yaw_quaternion(yaw), 1.0)
+                              for position, yaw in zip(positions, yaws, strict=True)]
+            probabilities = fuse_class_probabilities(d.probabilities, shape_fit)
+            objects.append(PerceivedObject(d.box, d.score, probabilities, d.probabilities, mask,
+                                           looks_red, tuple(poses)))
         return objects
+
+    def _cloud(self, depth: np.ndarray, mask: np.ndarray, erode: int,
+               camera: CameraModel) -> np.ndarray:
+        """World points of the mask eroded by erode pixels (all of it if too little is left)."""
+        core = binary_erosion(mask, iterations=erode) if erode else mask
+        return masked_cloud(depth, core if core.sum() >= self.config.min_points else mask,
+                            camera)
+
+    def _fits(self, cloud: np.ndarray, core: np.ndarray, class_index: int,
+              near_depth: np.ndarray, camera: CameraModel, rng: np.random.Generator
+              ) -> list[Fit]:
+        """ICP fits of the class's shape to the mask's core points, started from the
+        estimator's samples on the whole cloud and its mode turned by quarter turns."""
+        cfg = self.config
+        s: PoseSamples = self.poses.sample(cloud, class_index, cfg.refine_starts, rng,
+                                           cfg.rotation_temperature, cfg.position_std_scale)
+        mode_yaw = quaternion_yaw(s.mode_quaternion)
+        yaws = np.concatenate([[quaternion_yaw(q) for q in s.quaternions],
+                               mode_yaw + np.pi / 2 * np.arange(1, 4)])
+        positions = np.concatenate([s.positions, np.tile(s.mode_position, (3, 1))])
+        return refine(core, CLASSES[class_index].world_class, positions, yaws, near_depth,
+                      camera, self.refine_config, rng)
+
+
+def quaternion_yaw(q: np.ndarray) -> float:
+    """Yaw (rad) of an xyzw quaternion."""
+    return math.atan2(2 * (q[3] * q[2] + q[0] * q[1]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))

@@ -13,6 +13,7 @@ import torch
 
 from pgp_perception.detector.mc_dropout import load_detector
 from pgp_perception.evaluate import evaluate
+from pgp_perception.pipeline import Perception, PerceptionConfig
 from pgp_perception.pose.sampler import PoseEstimator
 
 
@@ -23,11 +24,15 @@ def main() -> None:
     parser.add_argument("--pose", type=Path, default=Path("models/perception/pose.pt"))
     parser.add_argument("--limit", type=int, default=None)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--no-refine", action="store_true",
+                        help="the PointNet's poses and the detector's p(c | o) alone")
     parser.add_argument("--out", type=Path, default=Path("output/perception/eval.json"))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    report = evaluate(args.data, load_detector(args.detector),
-                      PoseEstimator.from_checkpoint(args.pose), limit=args.limit)
+    perception = Perception(load_detector(args.detector),
+                            PoseEstimator.from_checkpoint(args.pose),
+                            PerceptionConfig(refine_poses=not args.no_refine))
+    report = evaluate(args.data, perception, limit=args.limit)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=1))
     for key, value in report.items():

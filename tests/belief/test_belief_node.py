@@ -72,7 +72,7 @@ def _perceived(truth, image) -> list[PerceivedObject]:
         poses = tuple(PoseHypothesis(c, o.position, o.orientation, 1.0)
                       for _ in range(3))
         out.append(PerceivedObject(np.array([u.min(), v.min(), u.max() + 1, v.max() + 1]),
-                                   0.9, probs, mask, False, poses))
+                                   0.9, probs, probs, mask, False, poses))
     return out
 
 

@@ -1,0 +1,95 @@
+"""ICP refinement and the shape likelihood on real renders (no trained model needed)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pgp_perception.classes import CLASSES
+from pgp_perception.evaluation import yaw_error
+from pgp_perception.geometry import CameraModel, masked_cloud
+from pgp_perception.refine import (
+    RefineConfig,
+    fuse_class_probabilities,
+    icp,
+    nearest_depth,
+    refine,
+    score,
+    shape_model,
+)
+from pgp_perception.synthetic import SceneSynthesizer, SyntheticConfig
+
+CONFIG = RefineConfig()
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """A rendered scene and the object with the most visible pixels."""
+    synthesizer = SceneSynthesizer(SyntheticConfig(width=320, height=240))
+    try:
+        rng = np.random.default_rng(3)
+        while True:
+            sample = synthesizer.sample(rng)
+            counts = [(sample.segmentation == k).sum() for k in range(len(sample.classes))]
+            k = int(np.argmax(counts))
+            if counts[k] > 800:
+                camera = CameraModel.from_world_camera(synthesizer.camera)
+                cloud = masked_cloud(sample.depth, sample.segmentation == k, camera)
+                return sample, k, cloud, camera
+    finally:
+        synthesizer.close()
+
+
+def test_surface_points_lie_on_the_shape():
+    box = CLASSES[3].world_class
+    model = shape_model(box, 0.004)
+    half = np.asarray(box.size) / 2
+    on_face = np.isclose(np.abs(model.points), half, atol=1e-9).any(axis=1)
+    assert on_face.all() and (np.abs(model.points) <= half + 1e-9).all()
+    assert np.allclose(np.linalg.norm(model.normals, axis=1), 1.0)
+
+
+def test_icp_recovers_a_perturbed_pose(scene):
+    sample, k, cloud, _ = scene
+    c = int(sample.classes[k])
+    model = shape_model(CLASSES[c].world_class, CONFIG.spacing)
+    truth, true_yaw = sample.positions[k], float(sample.yaws[k])
+    start = truth + np.array([0.012, -0.01, 0.005])
+    position, yaw = icp(cloud, model, start, true_yaw + math.radians(10), CONFIG)
+    assert np.linalg.norm(position - truth) < 0.004
+    assert math.degrees(yaw_error(yaw, true_yaw, CLASSES[c].yaw_symmetry)) < 3.0
+
+
+def test_shape_score_is_perfect_at_the_truth_and_worse_elsewhere(scene):
+    sample, k, cloud, camera = scene
+    c = int(sample.classes[k])
+    near = nearest_depth(sample.depth)
+    model = shape_model(CLASSES[c].world_class, CONFIG.spacing)
+    truth = score(cloud, model, sample.positions[k], float(sample.yaws[k]), near, camera,
+                  CONFIG)
+    assert truth.unexplained == 0.0 and truth.see_through < 0.02
+    moved = score(cloud, model, sample.positions[k] + np.array([0.0, 0.03, 0.0]),
+                  float(sample.yaws[k]), near, camera, CONFIG)
+    assert moved.log_likelihood < truth.log_likelihood - 1.0
+
+
+def test_refine_prefers_the_true_class_from_rough_starts(scene):
+    sample, k, cloud, camera = scene
+    c = int(sample.classes[k])
+    rng = np.random.default_rng(0)
+    near = nearest_depth(sample.depth)
+    starts = sample.positions[k] + rng.normal(0, 0.008, (3, 3))
+    yaws = float(sample.yaws[k]) + rng.normal(0, 0.1, 3)
+    same_role = [i for i, o in enumerate(CLASSES) if o.is_target == CLASSES[c].is_target]
+    best = {i: max(f.log_likelihood for f in refine(cloud, CLASSES[i].world_class, starts,
+                                                    yaws, near, camera, CONFIG, rng))
+            for i in same_role}
+    assert max(best, key=best.get) == c
+
+
+def test_fusion_multiplies_and_renormalises():
+    fused = fuse_class_probabilities(np.array([0.5, 0.5, 0.0]), {0: 0.0, 1: -math.log(3)})
+    assert fused == pytest.approx([0.75, 0.25, 0.0])
+    assert fuse_class_probabilities(np.array([0.2, 0.8]), {}) == pytest.approx([0.2, 0.8])
