@@ -13,11 +13,17 @@ from the belief generator on the latest perception, never from ground truth, and
 result says so: all of them when even the best particle is farther than
 deprivation_distance (or none agrees with the grasp bit), a reinvigorate_fraction share
 when only the effective sample size fell below min_ess_fraction. Fresh particles order
-their objects as the latest detections do.
+their objects as the latest detections do, then what the camera cannot tell: the object on
+the cup and objects released on the goal table (behind the camera), both from the best
+propagated particle; a target among those is no longer hidden in the cabinet, so fresh
+particles then get no hidden target. One belief has one set of objects: fresh particles
+with another number of objects than the kept ones (perception counts differently) join
+only a full reinvigoration.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -33,6 +39,7 @@ from pgp_planner.domains.fetch.transition import read_state
 from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.config import CameraConfig
+from pgp_world.fixtures import GOAL_CENTER
 
 
 @dataclass(frozen=True)
@@ -120,7 +127,9 @@ class ParticleFilter:
                        grasp_contact: bool) -> tuple[float, float]:
         """(log Z(o | s'), Chamfer distance) for the state the World shows now."""
         distance = chamfer(observed, self.particle_cloud(), self.config.empty_distance)
-        if grasp_contact != (state.held >= 0) or state.terminal:
+        # A failed state cannot go on; a succeeded one (the target released on the goal)
+        # is the world the executor hopes for and must not be ruled out.
+        if grasp_contact != (state.held >= 0) or state.failed:
             return -math.inf, distance
         return -(distance**2) / (2 * self.config.chamfer_sigma**2), distance
 
@@ -156,6 +165,8 @@ class ParticleFilter:
                 fresh = self._fresh(evidence, moved, logs_arr, frame, fresh_count, rng)
             except BeliefGenerationError:
                 fresh = []
+            if fresh and not lost and len(fresh[0].objects) != len(states[0].objects):
+                fresh = []
             if fresh:
                 states = states[: n - len(fresh)] + fresh
             deprived = bool(fresh)
@@ -168,15 +179,27 @@ class ParticleFilter:
     def _fresh(self, evidence: Sequence[ObjectEvidence], moved: list[FetchState],
                logs: np.ndarray, frame: ObservedFrame, count: int,
                rng: np.random.Generator) -> list[FetchState]:
-        """New particles from perception; when the cup holds something, the held object
-        and the arm come from the best propagated particle that holds one."""
-        if not frame.grasp_contact:
-            return self.generator.generate(evidence, rng, moved[0].joints, count)
-        holders = [i for i, s in enumerate(moved) if s.held >= 0]
-        if not holders:
+        """New particles from perception, completed by what the camera cannot see (the
+        held object, objects on the goal) from the best propagated particle that agrees
+        with the grasp bit; none when the cup holds something and no particle does."""
+        agree = [i for i, s in enumerate(moved) if (s.held >= 0) == frame.grasp_contact]
+        if frame.grasp_contact and not agree:
             return []
-        best = moved[max(holders, key=lambda i: logs[i])]
-        held = best.objects[best.held]
-        shelf = self.generator.generate(evidence, rng, best.joints, count)
-        return [self.domain.observe(FetchState((*s.objects, held), len(s.objects),
-                                               best.joints))[0] for s in shelf]
+        best = moved[max(agree, key=lambda i: logs[i])] if agree else moved[0]
+        carried = [i for i, o in enumerate(best.objects)
+                   if i == best.held or self._on_goal(o.position)] if agree else []
+        generator = self.generator
+        if any(best.objects[i].is_target for i in carried):
+            generator = BeliefGenerator(self.domain, dataclasses.replace(
+                generator.config, hidden_target=False))
+        shelf = generator.generate(evidence, rng, best.joints, count)
+        out = []
+        for state in shelf:
+            held = len(state.objects) + carried.index(best.held) if best.held in carried else -1
+            objects = (*state.objects, *(best.objects[i] for i in carried))
+            out.append(self.domain.observe(FetchState(objects, held, best.joints))[0])
+        return out
+
+    def _on_goal(self, position: np.ndarray) -> bool:
+        tolerance = self.domain.world.config.goal_tolerance
+        return all(abs(position[k] - GOAL_CENTER[k]) <= tolerance for k in range(2))

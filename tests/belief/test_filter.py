@@ -23,6 +23,7 @@ from pgp_planner.domains.fetch.scene import state_from_world
 from pgp_planner.domains.fetch.types import PICK, FetchState, ObjectPose
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.config import CameraConfig
+from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP
 from tests.belief.scenes import evidence_of, scene
 
 CAMERA = CameraConfig()
@@ -122,3 +123,73 @@ def test_deprivation_reinvigorates_from_perception(setting):
                          if len(s.objects) == 3 and s.objects[0].is_target])
     true_xy = truth.objects[1].position[:2]
     assert np.min(np.linalg.norm(fresh_xy - true_xy, axis=1)) < 0.01
+
+
+def _target_on_goal(state: FetchState) -> FetchState:
+    """The particle with its (hidden, last) target released on the goal table."""
+    objects = list(state.objects)
+    t = objects[-1]
+    objects[-1] = ObjectPose(t.class_name, t.is_target,
+                             np.array([*GOAL_CENTER, GOAL_TOP + t.size[2] / 2]), t.yaw, t.size)
+    return FetchState(tuple(objects), -1, state.joints)
+
+
+def _idle(real: FetchDomain) -> ExecutedAction:
+    """A PICK in free air: nothing moves."""
+    tip = np.array([0.35, 0.0, 0.85])
+    goal = real.world.inverse_kinematics(tip, DOWN)
+    assert goal is not None
+    return ExecutedAction(PICK, 0, tip, np.array([0.0, 0.0, 1.0]), np.zeros(3), 0.0, goal)
+
+
+def test_a_target_released_on_the_goal_stays_there(setting):
+    """Particles whose target rests on the goal (succeeded states) are weighed like any
+    other, and reinvigoration keeps the target on the goal instead of hiding a new one in
+    the cabinet (the camera cannot see the goal table)."""
+    filt, particles, evidence, _, _, real = setting
+    placed = [_target_on_goal(s) for s in particles]
+    idle = _idle(real)
+    shown = filt.propagate(placed[0], idle, 0)
+    assert shown.succeeded
+    image = filt.domain.world.capture(CAMERA)
+    frame = ObservedFrame(image.rgb, image.depth, False)
+    weights = np.full(len(placed), 1 / len(placed))
+    result = filt.update(placed, weights, idle, frame, evidence, np.random.default_rng(3))
+    assert np.isfinite(result.log_likelihoods).all()
+    # An observation no particle explains: every particle is fresh from perception.
+    moved_world, truth = scene(11)
+    for i, y in ((1, 0.3), (2, -0.3)):
+        o = truth.objects[i]
+        moved_world.set_object_pose(i, np.array([0.5, y, o.position[2]]), o.orientation)
+    image = moved_world.capture(CAMERA)
+    moved_world.close()
+    lost = filt.update(placed, weights, idle, ObservedFrame(image.rgb, image.depth, False),
+                       evidence, np.random.default_rng(4))
+    assert lost.reinvigorated
+    for state in lost.particles:
+        targets = [o for o in state.objects if o.is_target]
+        assert len(state.objects) == len(placed[0].objects) and len(targets) == 1
+        assert np.allclose(targets[0].position[:2], GOAL_CENTER, atol=0.01)
+
+
+def test_fresh_particles_while_the_cup_holds_the_target_hide_no_second_one(setting):
+    """Seed 2's demo: the cup found the hidden target; fresh particles (shelf from
+    perception, held object from the best particle) had a hidden target besides the held
+    one, one object more than the kept particles, and the belief became unusable."""
+    filt, particles, evidence, _, frame, real = setting
+    tip = np.array([0.35, 0.0, 0.85])
+    joints = real.world.inverse_kinematics(tip, DOWN)
+    holding = []
+    for state in particles:
+        t = state.objects[-1]
+        on_cup = ObjectPose(t.class_name, t.is_target, tip - [0.0, 0.0, t.size[2] / 2], t.yaw,
+                            t.size)
+        holding.append(FetchState((*state.objects[:-1], on_cup), len(state.objects) - 1, joints))
+    assert frame.grasp_contact
+    fresh = filt._fresh(evidence, holding, np.zeros(len(holding)), frame, 3,
+                        np.random.default_rng(6))
+    assert fresh
+    for state in fresh:
+        assert len(state.objects) == len(holding[0].objects)
+        assert [o.is_target for o in state.objects].count(True) == 1
+        assert state.objects[state.held].is_target
