@@ -174,11 +174,12 @@ class BeliefNode(Node):
             self._publish(msg.header.stamp, False)
 
     def _on_update(self, msg: HistoryStep) -> None:
+        # A malformed step is named as such whatever the node's state.
+        action, frame = executed_action(msg.action), observed_frame(msg.observation)
         if not self._particles:
             raise InputRejected("no belief yet: wait for detections before updates")
         if self._info is None:
             raise InputRejected("no camera_info received yet")
-        action, frame = executed_action(msg.action), observed_frame(msg.observation)
         k = self._info.k
         if frame.depth.shape != (self._info.height, self._info.width):
             raise InputRejected(f"observation size {frame.depth.shape} differs from "
