@@ -58,6 +58,9 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--method", default=defaults.method)
     parser.add_argument("--simulations", type=int, default=defaults.num_simulations)
     parser.add_argument("--plan-seed", type=int, default=defaults.plan_seed)
+    parser.add_argument("--decide-only", action="store_true",
+                        help="keep the recorded bag; only replay it and rewrite the decision "
+                             "(after a change of perception, belief or planner)")
     return parser.parse_args()
 
 
@@ -137,16 +140,17 @@ def main() -> int:
     args = parse_args()
     settings = ReplaySettings(method=args.method, num_simulations=args.simulations,
                               plan_seed=args.plan_seed)
-    if args.output.exists():
-        shutil.rmtree(args.output)
-    with tempfile.TemporaryDirectory(prefix="record_replay_") as tmp:
-        raw = Path(tmp) / "raw"
-        record_raw(raw, args.frames, Path(tmp) / "logs")
-        size = write_trimmed(raw, args.output, args.frames)
-    if size > MAX_BAG_BYTES:
-        print(f"the bag is {size} bytes, over {MAX_BAG_BYTES}: use fewer --frames",
-              file=sys.stderr)
-        return 1
+    if not args.decide_only:
+        if args.output.exists():
+            shutil.rmtree(args.output)
+        with tempfile.TemporaryDirectory(prefix="record_replay_") as tmp:
+            raw = Path(tmp) / "raw"
+            record_raw(raw, args.frames, Path(tmp) / "logs")
+            size = write_trimmed(raw, args.output, args.frames)
+        if size > MAX_BAG_BYTES:
+            print(f"the bag is {size} bytes, over {MAX_BAG_BYTES}: use fewer --frames",
+                  file=sys.stderr)
+            return 1
     decision = replay_decision(args.output, settings, REPO / "logs")
     decision.save(args.output / DECISION_FILE)
     print(f"decision: {decision.kind} object {decision.object_index}, value "
