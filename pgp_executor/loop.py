@@ -21,7 +21,14 @@ from typing import Protocol
 
 import numpy as np
 
-from pgp_planner.domains.fetch.types import PLACE, FetchAction, FetchObservation, FetchState
+from pgp_planner.domains.fetch.types import (
+    PICK,
+    PLACE,
+    FetchAction,
+    FetchObservation,
+    FetchState,
+    ObjectPose,
+)
 from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_world.fixtures import GOAL_CENTER
 
@@ -85,6 +92,9 @@ class LoopConfig:
     goal_half_extent: float = 0.1
     estimate_class_mismatch: float = 0.1
     """Scene estimate (weighted medoid): metres a differing class or grasp counts as."""
+    estimate_spread: float = 0.02
+    """Position spread (m, over the belief) above which an object counts as not localised:
+    its PICK runs in a particle the planned contact is on (see estimate_for)."""
     deadline_s: float | None = None
     """Wall-time limit of the episode."""
 
@@ -125,6 +135,35 @@ def scene_estimate(belief: ParticleBelief, class_mismatch: float) -> FetchState:
     distance += class_mismatch * (classes[:, None] != classes[None]).sum(axis=-1)
     distance += class_mismatch * (held[:, None] != held[None])
     return states[int(np.argmin(distance @ weights))]
+
+
+def on_footprint(pose: ObjectPose, point: np.ndarray) -> bool:
+    """Whether point's xy lies over the object's (yawed) bounding box."""
+    c, s = np.cos(pose.yaw), np.sin(pose.yaw)
+    dx, dy = np.asarray(point[:2]) - pose.position[:2]
+    local = np.array([c * dx + s * dy, -s * dx + c * dy])
+    return bool(np.all(np.abs(local) <= pose.size[:2] / 2))
+
+
+def estimate_for(belief: ParticleBelief, action: FetchAction, config: LoopConfig
+                 ) -> FetchState:
+    """The scene estimate an action is executed in. For a PICK of an object the belief
+    has not localised (spread over estimate_spread, e.g. the hidden target, which is
+    only guessed), the medoid of the particles in which the planned contact lies on it:
+    the guess the planner chose the PICK for. Otherwise the medoid of all particles (the
+    motion planner re-aims a contact that misses a localised object's face)."""
+    assert belief.weights is not None
+    index, weights = action.object_index, np.asarray(belief.weights, dtype=float)
+    states = belief.particles
+    if action.kind == PICK and all(0 <= index < len(s.objects) for s in states):
+        xy = np.array([s.objects[index].position[:2] for s in states])
+        mean = weights @ xy / weights.sum()
+        spread = float(np.sqrt(weights @ np.sum((xy - mean) ** 2, axis=1) / weights.sum()))
+        keep = [k for k, s in enumerate(states) if on_footprint(s.objects[index],
+                                                                action.contact_point)]
+        if spread > config.estimate_spread and keep:
+            belief = ParticleBelief([states[k] for k in keep], weights[keep])
+    return scene_estimate(belief, config.estimate_class_mismatch)
 
 
 def in_goal(position: np.ndarray, half_extent: float) -> bool:
@@ -193,7 +232,7 @@ class FetchLoop:
                 continue
             self.on_state(State.ACT)
             released = released_target_probability(belief, plan.action, cfg.goal_half_extent)
-            act = robot.act(plan.action, scene_estimate(belief, cfg.estimate_class_mismatch))
+            act = robot.act(plan.action, estimate_for(belief, plan.action, cfg))
             if not act.success and not act.moved:
                 failures += 1  # nothing happened: plan again from the same belief
                 if failures > cfg.max_failed_attempts:

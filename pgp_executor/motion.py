@@ -63,9 +63,14 @@ class MotionTiming:
 @dataclass(frozen=True)
 class PickAim:
     """Where the cup goes when the planner's contact misses the top face in the scene
-    estimate (the planner chose it in its own particle, which may put the object cm
-    away): the face point nearest its centre where the whole cup fits, on this grid."""
+    estimate, or lies within margin of its edge (the planner chose it in its own
+    particle, which may put the object cm away, and perception's poses are ~1 cm off):
+    the face point nearest its centre where the whole cup fits, on this grid."""
 
+    margin: float = 0.01
+    """The planned contact is kept only if a cup this much wider still fits there."""
+    max_shift: float = 0.1
+    """A contact farther (m) from the estimated object's centre is no near miss: kept."""
     grid: int = 5
     """Points per side of the grid over the face ..."""
     extent: float = 0.4
@@ -223,13 +228,17 @@ class MotionPlanner:
         return realised
 
     def _aimed(self, state: FetchState, action: FetchAction) -> tuple[np.ndarray, np.ndarray]:
-        """The planned contact if the cup fits the estimate's top face there, else the
-        face point nearest the object's centre where it fits (PickAim); the World shows
-        the estimate."""
+        """The planned contact if the cup fits the estimate's top face there with
+        PickAim.margin to spare, else the face point nearest the object's centre where it
+        fits; the World shows the estimate."""
         world, config = self.domain.world, self.domain.config
         index, pose = action.object_index, state.objects[action.object_index]
         top = float(pose.position[2] + pose.size[2] / 2)
-        if contact_on_top(world, index, action.contact_point[:2], top, config) is not None:
+        wide = dataclasses.replace(config, cup_radius=config.cup_radius + self.aim.margin)
+        shift = np.linalg.norm(action.contact_point[:2] - pose.position[:2])
+        if (shift > self.aim.max_shift
+                or contact_on_top(world, index, action.contact_point[:2], top, wide)
+                is not None):
             return action.contact_point, action.contact_normal
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         steps = np.linspace(-self.aim.extent, self.aim.extent, self.aim.grid)

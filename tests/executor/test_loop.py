@@ -14,6 +14,7 @@ from pgp_executor.loop import (
     Outcome,
     PlanOutcome,
     State,
+    estimate_for,
     scene_estimate,
     target_in_goal_probability,
 )
@@ -185,9 +186,11 @@ def test_the_belief_hears_of_the_grasp_the_guarded_descent_really_made():
                               robot.sim.world.joint_positions())
         domain = robot.motion.domain
         domain.show(estimate)
-        action = sample_pick(domain.world, domain.planner, estimate, FastRng(1), domain.config,
-                             index=1)
-        assert action is not None
+        sampled = sample_pick(domain.world, domain.planner, estimate, FastRng(1),
+                              domain.config, index=1)
+        assert sampled is not None  # aimed at the face centre, which the executor keeps
+        action = dataclasses.replace(sampled, contact_point=np.array(
+            [*raised.position[:2], sampled.contact_point[2]]))
         outcome = robot.act(action, estimate)
         executed = robot.acted[-1]
     finally:
@@ -277,3 +280,19 @@ def test_the_scene_estimate_is_the_central_particle_not_the_first_of_equal_weigh
     assert scene_estimate(belief, 0.1) is central
     heavy = ParticleBelief([outlier, at(0.0), central], np.array([0.9, 0.05, 0.05]))
     assert scene_estimate(heavy, 0.1) is outlier  # weights still count
+
+
+def test_a_pick_of_a_guessed_object_runs_in_a_particle_the_contact_is_on():
+    """The hidden target is only guessed (particles spread it over the cabinet): the PICK
+    runs in the guess the planner chose it for. A localised object keeps the medoid."""
+    def at(y: float) -> FetchState:
+        drill = ObjectPose("drill", True, np.array([0.65, y, 0.65]), 0.0, np.ones(3) * 0.05)
+        return FetchState((drill,), -1, np.zeros(6))
+
+    guesses = [at(y) for y in (-0.12, -0.04, 0.0, 0.04, 0.12)]
+    belief = ParticleBelief(guesses, np.full(5, 0.2))
+    pick = FetchAction(PICK, 0, np.array([0.65, 0.115, 0.675]), np.array([0, 0, 1.0]),
+                       np.zeros(3), 0.0, np.zeros(6), np.zeros((1, 6)))
+    assert estimate_for(belief, pick, LoopConfig()) is guesses[-1]
+    localised = ParticleBelief([at(0.1), at(0.105), at(0.11)], np.full(3, 1 / 3))
+    assert estimate_for(localised, pick, LoopConfig()) is localised.particles[1]
