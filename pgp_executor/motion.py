@@ -2,8 +2,10 @@
 
 The planner chose the action in one of its particles; the executor plans the motion again
 (IK, then OMPL RRTConnect via the fetch samplers' realise_* functions) in its own
-estimate of the scene, the belief's most likely particle, from the arm's real joints.
-The result is a sequence of timed joint segments and suction switches.
+estimate of the scene (a central belief particle, loop.estimate_for), from the arm's
+real joints; a PICK contact that misses the estimate's top face is re-aimed, a PLACE
+whose release collides there is nudged. The result is a sequence of timed joint segments
+and suction switches.
 """
 
 from __future__ import annotations

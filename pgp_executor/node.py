@@ -22,7 +22,7 @@ from pgp_executor.loop import (
     Outcome,
     State,
     StepSummary,
-    scene_estimate,
+    estimate_for,
 )
 from pgp_executor.motion import MotionPlanner
 from pgp_executor.ros_robot import RobotUnavailable, RosRobot
@@ -85,14 +85,14 @@ class ExecutorNode(Node):
                                    "no belief yet: the scene estimate comes from /belief")
             self.robot.canceled = lambda: goal_handle.is_cancel_requested
             try:
-                estimate = scene_estimate(self.robot.belief_from_msg(belief),
-                                          LoopConfig().estimate_class_mismatch)
+                action = action_from_msg(goal_handle.request.action)
+                estimate = estimate_for(self.robot.belief_from_msg(belief), action,
+                                        LoopConfig())
 
                 def stage(name: str, progress: float) -> None:
                     goal_handle.publish_feedback(Execute.Feedback(stage=name, progress=progress))
 
-                outcome = self.robot.act(action_from_msg(goal_handle.request.action), estimate,
-                                         stage)
+                outcome = self.robot.act(action, estimate, stage)
             except RobotUnavailable as err:
                 code = (Execute.Result.CANCELED if goal_handle.is_cancel_requested
                         else Execute.Result.TIMEOUT)
