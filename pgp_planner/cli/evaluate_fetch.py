@@ -2,7 +2,10 @@
 success and steps (95% CIs), planning time and how often proposals fell back.
 
     python -m pgp_planner.cli.evaluate_fetch --method pgp --model models/fetch/pgp_known \
-        --episodes 8 --seed 1000 --simulations 12 --out runs/fetch/eval_pgp.json
+        --episodes 8 --seed 1000 --simulations 12 --out runs/fetch/eval_pgp.json \
+        --csv docs/fetch_eval.csv
+
+--csv merges the run's row into a CSV of several runs (pgp_planner.learning.fetch_eval).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.episode import run_fetch_episode
 from pgp_planner.learning import hparams
+from pgp_planner.learning.fetch_eval import merge_rows, summary_row
 from pgp_planner.learning.fetch_guide import fetch_guide, load_fetch_networks
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.pomcpow.errors import NoFeasibleActionError
@@ -38,6 +42,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--particles", type=int, default=10)
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument("--out", type=Path, help="JSON summary file")
+    parser.add_argument("--csv", type=Path, help="CSV of runs to merge this run's row into")
     args = parser.parse_args(argv)
 
     import torch
@@ -69,7 +74,8 @@ def main(argv: list[str] | None = None) -> None:
     successes = [r for r in rows if r["success"]]
     proposed = sum(g.proposed for g in guides)
     summary = {
-        "method": args.method, "model": None if args.model is None else str(args.model),
+        "method": args.method, "scenario": "known_classes",
+        "model": None if args.model is None else str(args.model),
         "episodes": args.episodes, "first_seed": args.seed,
         "simulations": args.simulations, "particles": args.particles,
         "exploration": exploration,
@@ -90,6 +96,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text)
+    if args.csv is not None:
+        merge_rows(args.csv, [summary_row(summary)])
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ episode of a job. Workers load each model directory once and keep it.
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -107,6 +107,19 @@ def _cells(interval: Interval | None) -> list[float]:
                                                    interval.high]
 
 
+def outcome_cells(successes: Sequence[bool], steps: Sequence[float],
+                  times: Sequence[float]) -> dict[str, float]:
+    """The CSV cells of one group of episodes: success rate (Wilson 95%), steps of the
+    successful ones and planning time per call (t 95%; NaN where there are none)."""
+    wins = [s for s, ok in zip(steps, successes, strict=True) if ok]
+    cells = [*_cells(wilson_interval(sum(map(bool, successes)), len(successes))),
+             *_cells(mean_interval(wins) if wins else None),
+             *_cells(mean_interval(times) if times else None)]
+    names = ["success", "success_low", "success_high", "steps", "steps_low",
+             "steps_high", "time_s", "time_low", "time_high"]
+    return dict(zip(names, cells, strict=True))
+
+
 def summarise_rows(rows: list[dict[str, object]]) -> list[dict[str, object]]:
     """Per (method, trees), pooled over training seeds: success rate (Wilson 95%),
     steps of successful episodes and planning time per call (t 95%)."""
@@ -115,15 +128,10 @@ def summarise_rows(rows: list[dict[str, object]]) -> list[dict[str, object]]:
         groups.setdefault((str(row["method"]), int(row["trees"])), []).append(row)
     summary = []
     for (method, trees), group in groups.items():
-        wins = [r for r in group if int(r["success"])]
-        success = wilson_interval(len(wins), len(group))
-        steps = mean_interval([float(r["steps"]) for r in wins]) if wins else None
-        time = mean_interval([float(r["planning_time_s"]) for r in group])
+        success = [bool(int(r["success"])) for r in group]
+        cells = outcome_cells(success, [float(r["steps"]) for r in group],
+                              [float(r["planning_time_s"]) for r in group])
         seeds = sorted({int(r["train_seed"]) for r in group})
-        cells = [*_cells(success), *_cells(steps), *_cells(time)]
-        names = ["success", "success_low", "success_high", "steps", "steps_low",
-                 "steps_high", "time_s", "time_low", "time_high"]
         summary.append({"method": method, "trees": trees, "train_seeds": len(seeds),
-                        "episodes": len(group), "successes": len(wins),
-                        **dict(zip(names, cells, strict=True))})
+                        "episodes": len(group), "successes": sum(success), **cells})
     return summary

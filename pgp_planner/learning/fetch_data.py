@@ -61,6 +61,20 @@ def history_batch(histories: Sequence[History]) -> TokenBatch:
     return _batch(rows, actions, lengths, pool)
 
 
+
+def candidates_batch(history: History, candidates: np.ndarray) -> TokenBatch:
+    """(h, a) inputs of Q~ for one search history and each candidate token (N, 8): the
+    history's images are encoded once for all N."""
+    pool = [np.asarray(o, dtype=np.float32) for o in history.observations]
+    length = 2 * len(history.actions) + 2
+    rows = np.full((len(candidates), length), -1, dtype=np.int64)
+    rows[:, 0:length - 1:2] = np.arange(len(pool))
+    actions = np.zeros((len(candidates), length, ACTION_DIM), dtype=np.float32)
+    for k, action in enumerate(history.actions):
+        actions[:, 2 * k + 1] = np.asarray(action, dtype=np.float32)
+    actions[:, -1] = candidates
+    return _batch(rows, actions, np.full(len(candidates), length), pool)
+
 class FetchPrefixTable(PrefixTable):
     """PrefixTable's samples, splits and labels over fetching trajectories stored as
     observation-pool indices; batches carry the distinct images they use."""

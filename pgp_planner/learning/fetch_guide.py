@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.sampling import contact_on_top, realise_pick, realise_place
 from pgp_planner.domains.fetch.types import FetchAction, FetchState
@@ -68,17 +69,22 @@ class FetchTokenRealiser:
     def _place(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
         """PLACE of the held object at the proposed (x, y) on the surface below it."""
         d = self.domain
-        x, y = float(token[1]), float(token[2])
-        half = GOAL_SIZE / 2
-        in_goal = abs(x - GOAL_CENTER[0]) <= half and abs(y - GOAL_CENTER[1]) <= half
-        surface = GOAL_TOP if in_goal else SHELF_TOP
         height = float(state.objects[state.held].size[2])
-        position = np.array([x, y, surface + height / 2 + d.config.place_drop])
+        position = place_position(float(token[1]), float(token[2]), height, d.config)
         dyaw = math.remainder(float(token[7]), 2 * math.pi)
         action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
         if action is None:
             self.rejections["no_place"] += 1
         return action
+
+
+def place_position(x: float, y: float, height: float, config: FetchConfig) -> np.ndarray:
+    """Centre of an object of this height released at (x, y) on the surface below it:
+    the goal top inside the goal square, else the shelf."""
+    half = GOAL_SIZE / 2
+    in_goal = abs(x - GOAL_CENTER[0]) <= half and abs(y - GOAL_CENTER[1]) <= half
+    surface = GOAL_TOP if in_goal else SHELF_TOP
+    return np.array([x, y, surface + height / 2 + config.place_drop])
 
 
 def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:

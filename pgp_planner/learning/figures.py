@@ -1,5 +1,6 @@
 """Figures in the style of the appendix: success rate and steps of successful episodes
-against data size (Figure 2), and a learned value over the room (Figure 1)."""
+against data size or per method (Figure 2), and a learned value over the room (Figure 1).
+The panel helpers (`heat_panel`, `save`) serve the fetching figures too."""
 
 from __future__ import annotations
 
@@ -51,6 +52,51 @@ def plot_data_size(summary: list[dict[str, object]], path: Path) -> Path:
         ax.set_xlabel("search trees of training data")
         ax.set_title(title)
     axes[0].legend(fontsize=8)
+    return save(fig, path)
+
+
+def plot_methods(summary: list[dict[str, object]], path: Path) -> Path:
+    """Three panels (success rate; steps of successful episodes; planning time per call)
+    with 95% CIs, one point per (scenario, method) row of a summary CSV."""
+    order = list(LABELS)
+    rows = sorted(summary, key=lambda r: (str(r["scenario"]), order.index(str(r["method"]))))
+    scenarios = {str(r["scenario"]) for r in rows}
+    names = [LABELS[str(r["method"])] + ("" if len(scenarios) == 1 else f"\n{r['scenario']}")
+             for r in rows]
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4))
+    panels = (("success", "success", "success rate"),
+              ("steps", "steps", "time-steps of successful episodes"),
+              ("time_s", "time", "planning time per call (s)"))
+    for ax, (key, bounds, title) in zip(axes, panels, strict=True):
+        for x, row in enumerate(rows):
+            est, low, high = (float(row[k]) for k in (key, f"{bounds}_low", f"{bounds}_high"))
+            if np.isnan(est):
+                continue
+            bar = None if np.isnan(low) else [[est - low], [high - est]]
+            ax.errorbar([x], [est], yerr=bar, marker="o", capsize=4,
+                        color=COLOURS[str(row["method"])])
+            if key == "success":
+                ax.annotate(f"{row['successes']}/{row['episodes']}", (x, est),
+                            textcoords="offset points", xytext=(8, -3), fontsize=8)
+        ax.set_xticks(range(len(rows)), names)
+        ax.set_xlim(-0.5, len(rows) - 0.5)
+        ax.set_title(title)
+    axes[0].set_ylim(0, 1)
+    return save(fig, path)
+
+
+def heat_panel(fig: plt.Figure, ax: plt.Axes, grid: np.ndarray,
+               extent: tuple[float, float, float, float], title: str) -> None:
+    """A value grid normalised to [0, 1] over its finite cells (NaN cells stay blank)."""
+    low, high = np.nanmin(grid), np.nanmax(grid)
+    grid = (grid - low) / max(high - low, 1e-12)
+    image = ax.imshow(grid, origin="lower", extent=extent, cmap="viridis", vmin=0, vmax=1)
+    ax.set_title(title)
+    fig.colorbar(image, ax=ax, fraction=0.046)
+
+
+def save(fig: plt.Figure, path: Path) -> Path:
+    """Lay out, write (creating the folder) and close a figure."""
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
@@ -80,17 +126,10 @@ def plot_value_maps(values: dict[str, ValueNetwork], history: History, path: Pat
     for ax, (method, network) in zip(axes[0], values.items(), strict=True):
         with torch.no_grad():
             grid = value_grid(network, history, xs, ys)
-        grid = (grid - grid.min()) / max(grid.max() - grid.min(), 1e-12)
-        image = ax.imshow(grid, origin="lower", extent=(xs[0], xs[-1], ys[0], ys[-1]),
-                          cmap="viridis", vmin=0, vmax=1)
+        heat_panel(fig, ax, grid, (xs[0], xs[-1], ys[0], ys[-1]),
+                   f"{LABELS.get(method, method)}: normalised V~")
         ax.axvline(light_x, color="w", ls="--", lw=1)
         ax.add_patch(plt.Rectangle((-2, -0.5), 1, 1, fill=False, ec="r", lw=1))
         ax.add_patch(plt.Circle(last, 2.0, fill=False, ec="w", lw=0.8, ls=":"))
         ax.plot(*last, "w*", ms=10)
-        ax.set_title(f"{LABELS.get(method, method)}: normalised V~")
-        fig.colorbar(image, ax=ax, fraction=0.046)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, path)

@@ -1,0 +1,124 @@
+"""The fetching evaluation table (hand-made results with known intervals), its figure,
+and the PLACE value map (grid shape, the network really ranks the candidates)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from pgp_planner.cli import fetch_eval_table
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.types import FetchState, ObjectPose
+from pgp_planner.learning.experiment import read_csv
+from pgp_planner.learning.fetch_data import candidates_batch
+from pgp_planner.learning.fetch_guide import load_fetch_networks
+from pgp_planner.learning.fetch_value_map import (
+    occluder,
+    place_grid,
+    place_value_grid,
+    plot_place_value_maps,
+)
+from pgp_planner.learning.tokens import TokenBatch
+from pgp_planner.pomcpow.domain import History
+from tests.learning.helpers import single_threaded
+
+CONFIG = FetchConfig()
+OBSERVATION = 16385
+
+
+def result(method: str, successes: list[bool], steps: list[int]) -> dict[str, object]:
+    """An evaluate_fetch summary; the last episode found no feasible action (no time)."""
+    episodes = [{"seed": 1000 + i, "success": ok, "steps": n, "planning_s_per_call": 0.1 * n}
+                for i, (ok, n) in enumerate(zip(successes, steps, strict=True))]
+    episodes.append({"seed": 1000 + len(episodes), "success": False, "steps": None,
+                     "no_feasible_action": True})
+    return {"method": method, "scenario": "known_classes", "model": None,
+            "episodes": len(episodes), "first_seed": 1000, "simulations": 12,
+            "particles": 10, "exploration": 100, "episodes_detail": episodes}
+
+
+def test_table_rows_have_wilson_and_t_intervals_and_reruns_replace_rows(
+        tmp_path: Path) -> None:
+    unguided = result("unguided", [True, False, True, False, True, False, False],
+                      [4, 8, 6, 8, 8, 8, 8])
+    pgp = result("pgp", [True, False, False, False, False, False, False], [5, 8, 8, 8, 8, 8, 8])
+    files = []
+    for name, data in (("u", unguided), ("p", pgp)):
+        files.append(tmp_path / f"{name}.json")
+        files[-1].write_text(json.dumps(data))
+    table, figure = tmp_path / "eval.csv", tmp_path / "eval.png"
+    fetch_eval_table.main([*map(str, files), "--csv", str(table), "--figure", str(figure)])
+    fetch_eval_table.main([str(files[0]), "--csv", str(table), "--figure", str(figure)])
+    rows = {r["method"]: r for r in read_csv(table)}
+    assert len(rows) == 2 and figure.stat().st_size > 1000
+    row = rows["unguided"]
+    assert (row["episodes"], row["successes"], row["simulations"]) == ("8", "3", "12")
+    # Wilson 3/8 by hand: centre 0.41555, half-width 0.27871
+    assert float(row["success"]) == 0.375
+    assert float(row["success_low"]) == pytest.approx(0.13684, abs=1e-4)
+    assert float(row["success_high"]) == pytest.approx(0.69426, abs=1e-4)
+    # steps of the successes 4, 6, 8: mean 6, sd 2, t(0.975, 2) = 4.3027
+    half = 4.302653 * 2 / math.sqrt(3)
+    assert float(row["steps"]) == 6.0
+    assert float(row["steps_low"]) == pytest.approx(6 - half, abs=1e-4)
+    # planning time: the 7 episodes that planned (0.1 s per step of each)
+    assert float(row["time_s"]) == pytest.approx(0.1 * np.mean([4, 8, 6, 8, 8, 8, 8]))
+    one = rows["pgp"]  # one success: a mean without bounds
+    assert float(one["steps"]) == 5.0 and math.isnan(float(one["steps_low"]))
+
+
+class PrefersPoint(nn.Module):
+    """A stand-in Q~ that scores the candidate PLACE token by its distance to a point."""
+
+    def __init__(self, point: tuple[float, float]) -> None:
+        super().__init__()
+        self.point = torch.tensor(point)
+
+    def forward(self, batch: TokenBatch) -> torch.Tensor:
+        assert bool(batch.mask.all()) and len(batch.images) == 2  # o0, o1 encoded once
+        candidate = batch.values[:, -1]
+        assert bool((candidate[:, 0] == 1.0).all())  # PLACE tokens
+        return -(candidate[:, 1:3] - self.point).norm(dim=1)
+
+
+def history() -> History:
+    """o0, a PICK token, o1 (the batcher reads any array-like observations and actions)."""
+    images = [np.zeros(OBSERVATION, dtype=np.float32), np.full(OBSERVATION, 0.5, np.float32)]
+    pick = np.array([0.0, 0.5, 0.0, 0.68, 0.0, 0.0, 1.0, 0.0])
+    return History([images[0]], []).extended([pick], [images[1]])
+
+
+def test_value_map_follows_the_network() -> None:
+    single_threaded()
+    xs, ys, inside = place_grid(CONFIG)
+    assert inside.shape == (len(ys), len(xs)) and 0 < inside.sum() < inside.size
+    for point in ((0.45, 0.2), (0.15, -0.2)):
+        grid = place_value_grid(PrefersPoint(point), history(), xs, ys, 0.08, CONFIG)
+        row, col = np.unravel_index(np.argmax(grid), grid.shape)
+        assert (xs[col], ys[row]) == pytest.approx(point, abs=0.006)
+
+
+def test_shipped_network_gives_finite_varying_place_values(tmp_path: Path) -> None:
+    single_threaded()
+    value, _ = load_fetch_networks(Path("models/fetch/pgp_known"))
+    xs, ys = np.linspace(0.1, 0.7, 7), np.linspace(-0.25, 0.25, 5)
+    grid = place_value_grid(value, history(), xs, ys, 0.08, CONFIG)
+    assert grid.shape == (5, 7) and np.isfinite(grid).all() and np.ptp(grid) > 1e-6
+    batch = candidates_batch(history(), np.zeros((3, 8), dtype=np.float32))
+    assert batch.mask.shape == (3, 4) and batch.image_index[:, 0::2].tolist() == [[0, 1]] * 3
+    objects = (ObjectPose("target_box", True, np.array([0.6, -0.09, 0.64]), 0.0,
+                          np.array([0.033, 0.033, 0.08])),
+               ObjectPose("box", False, np.array([0.53, -0.06, 0.64]), 0.3,
+                          np.array([0.045, 0.045, 0.08])),
+               ObjectPose("box", False, np.array([0.47, 0.2, 0.64]), 0.0,
+                          np.array([0.045, 0.045, 0.08])))
+    assert occluder(FetchState(objects, -1, np.zeros(6))) == 1
+    state = FetchState(objects, 1, np.zeros(6))
+    figure = plot_place_value_maps({"pgp": value}, history(), state, tmp_path / "map.png")
+    assert figure.stat().st_size > 1000
