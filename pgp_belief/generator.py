@@ -21,7 +21,9 @@ import numpy as np
 import pybullet as p
 
 from pgp_belief.hypotheses import ObjectEvidence
+from pgp_belief.visibility import sees_object
 from pgp_perception.classes import CLASSES, TARGET_CLASSES
+from pgp_perception.geometry import CameraModel
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.sampling import contact_on_top
 from pgp_planner.domains.fetch.types import FetchState, ObjectPose
@@ -49,9 +51,9 @@ class GeneratorConfig:
     grasp_grid: int = 5
     """Top-face cup positions tried per object (grid^2)."""
     hidden_target: bool = True
-    camera: CameraConfig = field(default_factory=lambda: CameraConfig(width=160, height=120))
-    """The real camera's pose and field of view at half resolution, for the hidden-target
-    test (a sliver under 2 px of the real image can pass as hidden)."""
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    """The real camera's pose and field of view, for the hidden-target test (rays to the
+    target's surface points 8 mm apart, pgp_belief/visibility.py)."""
 
 
 def object_pose(class_index: int, position: np.ndarray, yaw: float) -> ObjectPose:
@@ -107,6 +109,7 @@ class BeliefGenerator:
 
     def __init__(self, domain: FetchDomain, config: GeneratorConfig | None = None) -> None:
         self.domain, self.config = domain, config or GeneratorConfig()
+        self._camera = CameraModel.from_world_camera(self.config.camera)
 
     def _draw_object(self, evidence: ObjectEvidence, rng: np.random.Generator
                      ) -> ObjectPose | None:
@@ -156,8 +159,7 @@ class BeliefGenerator:
             state = FetchState(tuple(objects), -1, joints)
             if hidden:
                 self.domain.show(state)
-                seen = self.domain.world.capture(cfg.camera).segmentation
-                if np.any(seen == len(objects) - 1):
+                if sees_object(self.domain.world, len(objects) - 1, objects[-1], self._camera):
                     continue
             if check_particle(self.domain, state, roles, cfg):
                 continue

@@ -42,7 +42,7 @@ def test_every_particle_passes_every_rejection_test(domain, hidden_scene):
     particles = BeliefGenerator(domain, CONFIG).generate(evidence, rng)
     assert len(particles) == CONFIG.n_particles
     roles = [False, False, None]
-    camera = CameraConfig(width=160, height=120)
+    camera = CameraConfig()  # the real camera's full resolution
     for state in particles:
         assert len(state.objects) == 3 and state.held == -1
         assert check_particle(domain, state, roles, CONFIG) == []
