@@ -18,6 +18,7 @@ from pgp_interfaces.msg import Belief, GroundTruth, ManipulationAction, ObjectSt
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
+from pgp_executor.action_client import RaceFreeActionClient
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.types import FetchState, ObjectPose
 from pgp_planner.pomcpow import FastRng
@@ -85,7 +86,7 @@ def execute(ros_client, graph, scene) -> ActionClient:
     publisher = ros_client.node.create_publisher(Belief, "/belief", LATCHED)
     publisher.publish(belief_msg(scene[0]))
     ros_client.belief_publisher = publisher  # keep it alive for the module
-    client = ActionClient(ros_client.node, Execute, "/pgp_executor/execute")
+    client = RaceFreeActionClient(ros_client.node, Execute, "/pgp_executor/execute")
     assert client.wait_for_server(timeout_sec=60.0), graph["pgp_executor"].log()
     probe = ManipulationAction(type=ManipulationAction.PICK, object_index=7)
     wait_for(lambda: "no belief" not in run(client, probe).error_msg, 20.0,

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 from pgp_interfaces.action import Fetch
-from rclpy.action import ActionClient
 
+from pgp_executor.action_client import RaceFreeActionClient
 from pgp_launch.config import load_graph_config
 from pgp_launch.graph import Graph
 from pgp_ros.client import RosClient, wait_for, wait_future
@@ -27,7 +27,7 @@ def test_killed_planner_and_perception_are_restarted_and_the_episode_goes_on(tmp
     with Graph(config, announce=lambda _m: None) as graph:
         client = RosClient(graph.domain_id, name="fault_test")
         try:
-            fetch = ActionClient(client.node, Fetch, "/pgp_executor/fetch")
+            fetch = RaceFreeActionClient(client.node, Fetch, "/pgp_executor/fetch")
             assert fetch.wait_for_server(timeout_sec=60.0)
             states: list[str] = []
             steps: list[int] = []
