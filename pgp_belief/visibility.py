@@ -20,8 +20,8 @@ from pgp_planner.domains.fetch.scene import object_class
 from pgp_planner.domains.fetch.types import ObjectPose
 from pgp_world.world import World
 
-SURFACE_SPACING = 0.008
-"""Distance (m) between the surface points rays are cast to (a few pixels at the shelf)."""
+SURFACE_SPACING = 0.012
+"""Distance (m) between the surface points rays are cast to (4-6 pixels at the shelf)."""
 STOP_SHORT = 0.002
 """Rays end this far (m) before their point, so the object's own face does not count."""
 
@@ -42,10 +42,16 @@ def sees_object(world: World, index: int, pose: ObjectPose, camera: CameraModel)
     if not inside.any():
         return False
     points = points[inside]
-    direction = points - camera.position
-    length = np.linalg.norm(direction, axis=1, keepdims=True)
-    ends = camera.position + direction * (1.0 - STOP_SHORT / length)
-    starts = np.tile(camera.position, (len(points), 1))
-    hits = p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=world.client)
     body = world.object_ids[index]
+    # A coarse eighth first: most candidates that are seen are seen at many points.
+    return (_any_unobstructed(world, body, points[::8], camera.position)
+            or _any_unobstructed(world, body, points, camera.position))
+
+
+def _any_unobstructed(world: World, body: int, points: np.ndarray, eye: np.ndarray) -> bool:
+    direction = points - eye
+    length = np.linalg.norm(direction, axis=1, keepdims=True)
+    ends = eye + direction * (1.0 - STOP_SHORT / length)
+    starts = np.tile(eye, (len(points), 1))
+    hits = p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=world.client)
     return any(hit[0] in (-1, body) for hit in hits)
