@@ -35,6 +35,7 @@ from pgp_perception.refine import (
     nearest_depth,
     refine,
 )
+from pgp_world.fixtures import SHELF_TOP
 from pgp_world.transforms import yaw_quaternion
 
 
@@ -160,15 +161,26 @@ class Perception:
               near_depth: np.ndarray, camera: CameraModel, rng: np.random.Generator
               ) -> list[Fit]:
         """ICP fits of the class's shape to the mask's core points, started from the
-        estimator's samples on the whole cloud and its mode turned by quarter turns."""
+        estimator's samples on the whole cloud, its mode turned by quarter turns, and the
+        points' centroid pushed back along the view by half the class's smaller width (in
+        case the estimator is far off) at the mode's four quarter turns; all standing on
+        the middle shelf (the scenes' objects stand upright there, and the belief snaps
+        them there too)."""
         cfg = self.config
+        shape = CLASSES[class_index].world_class
         s: PoseSamples = self.poses.sample(cloud, class_index, cfg.refine_starts, rng,
                                            cfg.rotation_temperature, cfg.position_std_scale)
         mode_yaw = quaternion_yaw(s.mode_quaternion)
+        turns = np.pi / 2 * np.arange(4)
         yaws = np.concatenate([[quaternion_yaw(q) for q in s.quaternions],
-                               mode_yaw + np.pi / 2 * np.arange(1, 4)])
-        positions = np.concatenate([s.positions, np.tile(s.mode_position, (3, 1))])
-        return refine(core, CLASSES[class_index].world_class, positions, yaws, near_depth,
+                               mode_yaw + turns[1:], mode_yaw + turns])
+        view = core.mean(axis=0) - camera.position
+        view[2] = 0.0
+        behind = core.mean(axis=0) + view / np.linalg.norm(view) * min(shape.size[:2]) / 2
+        positions = np.concatenate([s.positions, np.tile(s.mode_position, (3, 1)),
+                                    np.tile(behind, (4, 1))])
+        positions[:, 2] = SHELF_TOP + shape.size[2] / 2
+        return refine(core, shape, positions, yaws, near_depth,
                       camera, self.refine_config, rng)
 
 

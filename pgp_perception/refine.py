@@ -37,6 +37,10 @@ class RefineConfig:
     start_correspondence: float = 0.03
     end_correspondence: float = 0.008
     """ICP pairs farther apart than this (m, shrinking over the iterations) are outliers."""
+    fit_height: bool = False
+    """Also fit z. Off: objects stand upright on a known support and the starts carry its
+    height; z is weakly observed (a camera below the tops sees only the front faces' top
+    and bottom edges) and fitting it let ICP slide off the object."""
     point_to_point_weight: float = 0.2
     """Weight of the point-to-point term beside point-to-plane (keeps faces from sliding)."""
     inlier_distance: float = 0.006
@@ -136,6 +140,7 @@ def icp(cloud: np.ndarray, model: ShapeModel, position: np.ndarray, yaw: float,
     """
     position = np.asarray(position, dtype=float).copy()
     w = config.point_to_point_weight
+    free = 4 if config.fit_height else 3  # (yaw, x, y[, z])
     for it in range(config.iterations):
         bound = config.start_correspondence + (config.end_correspondence
                                                - config.start_correspondence) * (
@@ -152,9 +157,10 @@ def icp(cloud: np.ndarray, model: ShapeModel, position: np.ndarray, yaw: float,
         plane_r = np.sum((m - q) * n, axis=1)
         point_j = np.concatenate([turn.reshape(-1, 1), np.tile(np.eye(3), (len(m), 1))], axis=1)
         point_r = (m - q).reshape(-1)
-        jac = np.concatenate([plane_j, np.sqrt(w) * point_j])
+        jac = np.concatenate([plane_j, np.sqrt(w) * point_j])[:, :free]
         res = np.concatenate([plane_r, np.sqrt(w) * point_r])
-        step = np.linalg.solve(jac.T @ jac + 1e-6 * np.eye(4), -jac.T @ res)
+        step = np.zeros(4)
+        step[:free] = np.linalg.solve(jac.T @ jac + 1e-6 * np.eye(free), -jac.T @ res)
         position = position + rotation @ step[1:]
         yaw += float(step[0])
         if np.abs(step).max() < 1e-5:

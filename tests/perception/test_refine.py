@@ -56,8 +56,9 @@ def test_icp_recovers_a_perturbed_pose(scene):
     c = int(sample.classes[k])
     model = shape_model(CLASSES[c].world_class, CONFIG.spacing)
     truth, true_yaw = sample.positions[k], float(sample.yaws[k])
-    start = truth + np.array([0.012, -0.01, 0.005])
+    start = truth + np.array([0.012, -0.01, 0.0])  # on the shelf: z is not fitted
     position, yaw = icp(cloud, model, start, true_yaw + math.radians(10), CONFIG)
+    assert position[2] == truth[2]
     assert np.linalg.norm(position - truth) < 0.004
     assert math.degrees(yaw_error(yaw, true_yaw, CLASSES[c].yaw_symmetry)) < 3.0
 
