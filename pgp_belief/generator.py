@@ -53,7 +53,7 @@ class GeneratorConfig:
     hidden_target: bool = True
     camera: CameraConfig = field(default_factory=CameraConfig)
     """The real camera's pose and field of view, for the hidden-target test (rays to the
-    target's surface points 8 mm apart, pgp_belief/visibility.py)."""
+    target's surface points 12 mm apart, pgp_belief/visibility.py)."""
 
 
 def object_pose(class_index: int, position: np.ndarray, yaw: float) -> ObjectPose:
