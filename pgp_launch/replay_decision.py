@@ -14,6 +14,7 @@ first one: that belief, the arm's joints and the planner's observation of the sa
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import threading
@@ -241,3 +242,22 @@ def replay_decision(bag_path: Path, settings: ReplaySettings, log_root: Path,
             return _decision(result, belief, settings)
         finally:
             client.close()
+
+
+def main() -> None:
+    """``python -m pgp_launch.replay_decision BAG --like DECISION --out JSON``: replay with
+    a recorded decision's settings in a process of its own (the replay test runs it so,
+    keeping its DDS participants and shared-memory clean-up out of the test process)."""
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("bag", type=Path)
+    parser.add_argument("--like", type=Path, required=True,
+                        help="a decision.json whose settings to replay with")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--log-root", type=Path, default=Path("logs"))
+    args = parser.parse_args()
+    settings = Decision.load(args.like).settings
+    replay_decision(args.bag, settings, args.log_root).save(args.out)
+
+
+if __name__ == "__main__":
+    main()

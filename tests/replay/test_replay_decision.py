@@ -7,12 +7,14 @@ The bag and bags/demo_frames/decision.json are made by scripts/record_replay_bag
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from pgp_bag.reader import open_verified
-from pgp_launch.replay_decision import DECISION_FILE, Decision, replay_decision
+from pgp_launch.replay_decision import DECISION_FILE, Decision
 
 pytestmark = pytest.mark.ros
 
@@ -35,7 +37,13 @@ def test_the_bag_is_short_and_whole() -> None:
 
 
 def test_replay_reproduces_the_recorded_decision(recorded: Decision, tmp_path: Path) -> None:
-    replayed = replay_decision(BAG, recorded.settings, tmp_path / "logs")
+    out = tmp_path / "decision.json"
+    run = subprocess.run([sys.executable, "-m", "pgp_launch.replay_decision", str(BAG),
+                          "--like", str(BAG / DECISION_FILE), "--out", str(out),
+                          "--log-root", str(tmp_path / "logs")],
+                         cwd=REPO, capture_output=True, text=True, timeout=240)
+    assert run.returncode == 0, run.stderr[-3000:]
+    replayed = Decision.load(out)
     print(f"recorded {recorded.kind} {recorded.object_index} value {recorded.value:.4f}; "
           f"replayed {replayed.kind} {replayed.object_index} value {replayed.value:.4f}")
     # The belief came from the same frame, so any difference below is nondeterminism.
