@@ -27,7 +27,7 @@ from pgp_planner.domains.fetch.types import FetchState
 from pgp_world.config import CameraConfig
 from pgp_world.records import GroundTruthState
 from pgp_world.scene_generation import well_separated
-from pgp_world.transforms import quaternion_to_matrix, yaw_quaternion
+from pgp_world.transforms import quaternion_yaw, yaw_quaternion
 from pgp_world.world import World
 
 
@@ -39,16 +39,11 @@ class NearTolerance:
     hidden_yaw_deg: float = 30.0
 
 
-def _yaw(q: np.ndarray) -> float:
-    r = quaternion_to_matrix(q)
-    return math.atan2(r[1, 0], r[0, 0])
-
-
 def evidence_from(objects) -> list[ObjectEvidence]:
     """The core's evidence from the perception core's objects (what the node sends)."""
     return [ObjectEvidence(o.probabilities, tuple(
-        PoseSample(s.class_index, s.position, _yaw(s.quaternion), s.weight) for s in o.poses),
-        o.looks_red) for o in objects]
+        PoseSample(s.class_index, s.position, quaternion_yaw(s.quaternion), s.weight)
+        for s in o.poses), o.looks_red) for o in objects]
 
 
 def _near(state: FetchState, truth: GroundTruthState, visible: list[int],
@@ -66,7 +61,7 @@ def _near(state: FetchState, truth: GroundTruthState, visible: list[int],
             if j in used or p.class_name != o.class_name or not np.allclose(p.size, o.size):
                 continue
             close = np.linalg.norm(p.position[:2] - o.position[:2]) <= limit_p
-            if close and yaw_error(p.yaw, _yaw(o.orientation),
+            if close and yaw_error(p.yaw, quaternion_yaw(o.orientation),
                                    CLASSES[c].yaw_symmetry) <= limit_y:
                 used.add(j)
                 found = True

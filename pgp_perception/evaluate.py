@@ -24,9 +24,10 @@ from pgp_perception.classes import CLASSES
 from pgp_perception.detector.data import rgbd_tensor
 from pgp_perception.evaluation import DetectionTally, expected_calibration_error, yaw_error
 from pgp_perception.geometry import masked_cloud
-from pgp_perception.pipeline import PerceivedObject, Perception, quaternion_yaw
+from pgp_perception.pipeline import PerceivedObject, Perception
 from pgp_perception.pose.data import scene_camera
 from pgp_perception.shards import SceneSample, read_scenes
+from pgp_world.transforms import quaternion_yaw
 
 
 def _median(values: list[float]) -> float:

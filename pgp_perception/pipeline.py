@@ -15,7 +15,6 @@ shape likelihood, which tells apart the box sizes the detector confuses.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +35,7 @@ from pgp_perception.refine import (
     refine,
 )
 from pgp_world.fixtures import SHELF_TOP
-from pgp_world.transforms import yaw_quaternion
+from pgp_world.transforms import quaternion_yaw, yaw_quaternion
 
 
 @dataclass(frozen=True)
@@ -183,7 +182,3 @@ class Perception:
         return refine(core, shape, positions, yaws, near_depth,
                       camera, self.refine_config, rng)
 
-
-def quaternion_yaw(q: np.ndarray) -> float:
-    """Yaw (rad) of an xyzw quaternion."""
-    return math.atan2(2 * (q[3] * q[2] + q[0] * q[1]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))

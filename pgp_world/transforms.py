@@ -6,6 +6,8 @@ launcher restarts should be back fast.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -70,3 +72,9 @@ def rotation_angle(rotation_a: np.ndarray, rotation_b: np.ndarray) -> float:
 def yaw_quaternion(yaw: float) -> np.ndarray:
     """xyzw quaternion of a rotation about world z."""
     return np.array([0.0, 0.0, np.sin(yaw / 2.0), np.cos(yaw / 2.0)])
+
+
+def quaternion_yaw(quaternion: np.ndarray) -> float:
+    """Yaw (rad) about world z of an xyzw quaternion (the inverse of yaw_quaternion)."""
+    x, y, z, w = (float(v) for v in quaternion)
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
