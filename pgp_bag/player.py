@@ -24,6 +24,7 @@ from pathlib import Path
 
 import rclpy
 from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
@@ -52,6 +53,9 @@ class PlayerConfig:
     clock_rate_hz: float = 100.0
     # Topics to replay; empty means all.
     topics: tuple[str, ...] = ()
+    # How long to wait at the end for reliable subscribers to acknowledge every message:
+    # a player that exits at once can take its last message down with it.
+    flush_timeout_s: float = 5.0
 
 
 class Player:
@@ -88,6 +92,17 @@ class Player:
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.01)
+        return True
+
+    def flush(self) -> bool:
+        """Wait until reliable subscribers have acknowledged every message; False on
+        timeout (best-effort publishers count as acknowledged)."""
+        deadline = time.monotonic() + self.config.flush_timeout_s
+        publishers = [*self.publishers.values(), *([self._clock] if self._clock else [])]
+        for publisher in publishers:
+            remaining = max(0.0, deadline - time.monotonic())
+            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))):
+                return False
         return True
 
     def _publish_clock(self, bag_ns: int) -> None:
@@ -185,6 +200,8 @@ def main(argv: list[str] | None = None) -> int:
             _step_interactively(player, stop)
         else:
             player.play(stop)
+        if not player.flush():
+            print("[player] not every message was acknowledged", file=sys.stderr)
         print(f"[player] published {player.published} of {player.total} messages",
               file=sys.stderr, flush=True)
     except BagError as err:

@@ -120,6 +120,19 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(remove_ros_args(argv)[1:])
 
 
+def _drain(executor: SingleThreadedExecutor, recorder: Recorder, quiet_s: float = 0.2,
+           limit_s: float = 2.0) -> None:
+    """Take what already arrived before closing: a stop right after the last message must
+    not lose it. Ends after ``quiet_s`` without a new message, or ``limit_s`` in all (a
+    live stream is never quiet)."""
+    start = quiet_since = time.monotonic()
+    count = sum(recorder.counts.values())
+    while (now := time.monotonic()) - quiet_since < quiet_s and now - start < limit_s:
+        executor.spin_once(timeout_sec=0.05)
+        if (total := sum(recorder.counts.values())) != count:
+            count, quiet_since = total, time.monotonic()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Record until a signal or ``--duration``; print where the bag went."""
     argv = sys.argv if argv is None else argv
@@ -142,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.05)
+        _drain(executor, recorder)
     finally:
         recorder.close()
         total = sum(recorder.counts.values())

@@ -183,6 +183,9 @@ class Graph:
         if state.restart_at is not None:
             if now >= state.restart_at:
                 state.restart_at = None
+                # The dead process's segments (nobody holds their locks now) go first: a
+                # restarted node that attaches to a stale port segment can hear nothing.
+                clean_segments(self._segments)
                 proc.start()
             return
         code = proc.returncode()

@@ -77,6 +77,13 @@ def remove_if_unused(segment: str) -> bool:
             os.close(fd)
 
 
+def all_segments() -> set[str]:
+    """Every Fast DDS segment with a file in /dev/shm now, live or not."""
+    with contextlib.suppress(OSError):
+        return {seg for p in SHM_DIR.iterdir() if (seg := _segment_of(p.name))}
+    return set()
+
+
 def clean_segments(segments: Iterable[str]) -> list[str]:
     """Remove every unused segment of ``segments``; return those removed."""
     return [s for s in sorted(set(segments)) if segment_files(s) and remove_if_unused(s)]

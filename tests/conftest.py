@@ -8,11 +8,20 @@ from pathlib import Path
 import pytest
 
 from pgp_launch.environment import DomainLease, lease_domain_id
+from pgp_launch.shm import all_segments, clean_segments
 from tests.ros_harness import RosClient, configure_test_process
 
 
 def pytest_configure(config: pytest.Config) -> None:
     configure_test_process(Path(config.rootpath) / ".pytest_cache" / "ros_log")
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Remove the Fast DDS shared-memory segments nobody uses any more (left by killed
+    processes of earlier runs): stale ones made node tests lose messages. Live segments,
+    a parallel run's included, hold a lock and are kept."""
+    if removed := clean_segments(all_segments()):
+        print(f"removed {len(removed)} unused Fast DDS shared-memory segment(s)")
 
 
 @pytest.fixture(scope="module")
