@@ -13,6 +13,7 @@ evidence (left to right in the image), the hidden target last.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -92,16 +93,25 @@ def check_particle(domain: FetchDomain, state: FetchState, looks_red: Sequence[b
 
 def has_grasp(domain: FetchDomain, index: int, pose: ObjectPose,
               config: GeneratorConfig) -> bool:
-    """Whether the cup fits on the object's top face at some grid point (world shows it)."""
+    """Whether the cup fits on the object's top face at some grid point (world shows it).
+    Points nearest the face's centre go first: there the cup fits on most objects."""
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
     top = float(pose.position[2] + pose.size[2] / 2)
-    for fx in np.linspace(-0.4, 0.4, config.grasp_grid):
-        for fy in np.linspace(-0.4, 0.4, config.grasp_grid):
-            lx, ly = fx * pose.size[0], fy * pose.size[1]
-            xy = pose.position[:2] + np.array([c * lx - s * ly, s * lx + c * ly])
-            if contact_on_top(domain.world, index, xy, top, domain.config) is not None:
-                return True
+    for fx, fy in _grid_from_centre(config.grasp_grid):
+        lx, ly = fx * pose.size[0], fy * pose.size[1]
+        xy = pose.position[:2] + np.array([c * lx - s * ly, s * lx + c * ly])
+        if contact_on_top(domain.world, index, xy, top, domain.config) is not None:
+            return True
     return False
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_from_centre(size: int) -> tuple[tuple[float, float], ...]:
+    """A size x size grid over the central 80% of a face (fractions of its sides), by
+    distance from the centre."""
+    axis = np.linspace(-0.4, 0.4, size)
+    points = [(float(fx), float(fy)) for fx in axis for fy in axis]
+    return tuple(sorted(points, key=lambda f: f[0] ** 2 + f[1] ** 2))
 
 
 class BeliefGenerator:

@@ -13,11 +13,12 @@ import numpy as np
 import pybullet as p
 
 from pgp_world import camera as camera_model
+from pgp_world.body_pool import BodyPool
 from pgp_world.config import CameraConfig, WorldConfig
 from pgp_world.errors import SceneGenerationError, UnknownScenarioError
 from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, ROBOT_BASE_POSITION, build_fixtures
 from pgp_world.kinematics import analytic_solutions, flange_transform, pose_error, refine
-from pgp_world.objects import SceneObject, ShapeCache, create_body, scenario_objects
+from pgp_world.objects import SceneObject, ShapeCache, scenario_objects
 from pgp_world.records import (
     CameraImage,
     CameraIntrinsics,
@@ -88,6 +89,7 @@ class World:
         self.rest_positions = REST_POSITIONS.copy()
         self._joints = list(range(6))
         self._shapes = ShapeCache(self.client)
+        self._pool = BodyPool(self.client, self._shapes, self.config.object_friction)
         self._objects: tuple[SceneObject, ...] = ()
         self._bodies: tuple[int, ...] = ()
         self._grip: _Grip | None = None
@@ -116,21 +118,8 @@ class World:
         """
         if scenario not in SCENARIOS:
             raise UnknownScenarioError(scenario, SCENARIOS)
-        self._release()
-        for state_id in list(self._snapshots):
-            self.remove_state(state_id)
-        for body in self._bodies:
-            p.removeBody(body, physicsClientId=self.client)
         rng = np.random.default_rng(seed)
-        self._objects = scenario_objects(scenario, rng)
-        self._bodies = tuple(
-            create_body(
-                self.client, self._shapes, scene_object, self.config.object_friction,
-                (0.0, 0.0, 5.0 + i),
-            )
-            for i, scene_object in enumerate(self._objects)
-        )
-        self._update_lookup()
+        self._replace_objects(scenario_objects(scenario, rng))
         self.scenario, self.seed = scenario, seed
         self._generate(rng)
         self.sim_time = 0.0
@@ -167,21 +156,19 @@ class World:
     def load_scene(self, objects: tuple[SceneObject, ...]) -> None:
         """Replace the scene's objects by parked bodies of the given ones, without sampling
         poses: generative models pose them from a belief particle with set_object_pose."""
+        self._replace_objects(tuple(objects))
+        self.scenario, self.seed, self.sim_time = None, None, 0.0
+
+    def _replace_objects(self, objects: tuple[SceneObject, ...]) -> None:
+        """Bodies for a new scene's objects (parked, unposed); the old ones go to the pool.
+        Saved states of the previous scene become invalid and are removed."""
         self._release()
         for state_id in list(self._snapshots):
             self.remove_state(state_id)
-        for body in self._bodies:
-            p.removeBody(body, physicsClientId=self.client)
-        self._objects = tuple(objects)
-        self._bodies = tuple(
-            create_body(
-                self.client, self._shapes, scene_object, self.config.object_friction,
-                (0.0, 0.0, 5.0 + i),
-            )
-            for i, scene_object in enumerate(self._objects)
-        )
+        self._pool.park(zip(self._objects, self._bodies, strict=True))
+        self._objects = objects
+        self._bodies = self._pool.take(objects)
         self._update_lookup()
-        self.scenario, self.seed, self.sim_time = None, None, 0.0
 
     def set_object_pose(self, index: int, position: np.ndarray, orientation: np.ndarray) -> None:
         """Teleport object `index` to a pose, at rest (for tests and generative models)."""

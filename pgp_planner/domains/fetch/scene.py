@@ -8,6 +8,7 @@ change (unknown-class particles may differ in class).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -36,7 +37,11 @@ SceneKey = tuple[tuple[str, bool, tuple[float, ...]], ...]
 
 def object_class(class_name: str, size: np.ndarray) -> ObjectClass:
     """The world's class with this name and size; an unlisted box is made to measure."""
-    size_tuple = tuple(round(float(s), 6) for s in size)
+    return _object_class(class_name, tuple(round(float(s), 6) for s in size))
+
+
+@functools.lru_cache(maxsize=256)
+def _object_class(class_name: str, size_tuple: tuple[float, ...]) -> ObjectClass:
     for candidate in _CLASSES:
         if candidate.name == class_name and np.allclose(candidate.size, size_tuple, atol=1e-6):
             return candidate
