@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -88,6 +89,8 @@ class BeliefNode(Node):
         self._particles: list[FetchState] = []
         self._weights = np.zeros(0)
         self._evidence: list[ObjectEvidence] = []
+        # (frame key, reinvigorated) of the last update applied
+        self._applied: tuple[int, bool] | None = None
         self._rgb: dict[int, np.ndarray] = {}
         self._info: CameraInfo | None = None
         self._joints: np.ndarray | None = None
@@ -99,8 +102,7 @@ class BeliefNode(Node):
         sensor = qos_profile_sensor_data
         self.create_subscription(DetectionArray, "/perception/detections",
                                  lambda m: self._jobs.put(lambda: self._on_detections(m)), 10)
-        self.create_subscription(HistoryStep, "/belief/update",
-                                 lambda m: self._jobs.put(lambda: self._on_update(m)), 10)
+        self.create_subscription(HistoryStep, "/belief/update", self._queue_update, 10)
         self.create_subscription(Image, "/camera/color/image_raw", self._on_rgb, sensor)
         self.create_subscription(CameraInfo, "/camera/camera_info", self._on_info, sensor)
         self.create_subscription(JointState, "/joint_states", self._on_joints, sensor)
@@ -119,6 +121,12 @@ class BeliefNode(Node):
         for old in sorted(self._rgb)[:-20]:
             del self._rgb[old]
 
+    def _queue_update(self, msg: HistoryStep) -> None:
+        stamp = msg.observation.rgb.header.stamp
+        self.get_logger().info(f"update for frame {stamp.sec}.{stamp.nanosec:09d} received "
+                               f"({self._jobs.qsize()} job(s) ahead)")
+        self._jobs.put(lambda: self._on_update(msg))
+
     def _on_info(self, msg: CameraInfo) -> None:
         self._info = msg
 
@@ -135,7 +143,7 @@ class BeliefNode(Node):
         return response
 
     def _forget(self) -> None:
-        self._particles, self._weights = [], np.zeros(0)
+        self._particles, self._weights, self._applied = [], np.zeros(0), None
 
     def _rng(self, stamp, stream: int) -> np.random.Generator:
         """Draws for the input stamped ``stamp``: the same input gives the same belief
@@ -187,11 +195,24 @@ class BeliefNode(Node):
         camera = CameraModel.from_world_camera(CameraConfig())
         camera = CameraModel(CameraIntrinsics(self._info.width, self._info.height, k[0], k[4],
                                               k[2], k[5]), camera.position, camera.rotation)
+        stamp = msg.observation.rgb.header.stamp
+        if self._applied is not None and self._applied[0] == _key(msg.observation.rgb.header):
+            # Clients resend an update until its belief arrives: apply each frame once.
+            self.get_logger().info(f"update for frame {stamp.sec}.{stamp.nanosec:09d} "
+                                   "already applied; belief sent again")
+            self._publish(stamp, self._applied[1])
+            return
+        start = time.monotonic()
         result = ParticleFilter(self.generator, camera, self._filter_config).update(
             self._particles, self._weights, action, frame, self._evidence,
-            self._rng(msg.observation.rgb.header.stamp, 1))
+            self._rng(stamp, 1))
         self._particles, self._weights = result.particles, result.weights
-        self._publish(msg.observation.rgb.header.stamp, result.reinvigorated)
+        self._applied = (_key(msg.observation.rgb.header), result.reinvigorated)
+        self._publish(stamp, result.reinvigorated)
+        self.get_logger().info(
+            f"update for frame {stamp.sec}.{stamp.nanosec:09d}: {len(self._particles)} "
+            f"particles in {time.monotonic() - start:.2f} s"
+            f"{', reinvigorated' if result.reinvigorated else ''}")
 
     def destroy_node(self) -> None:
         self._jobs.put(None)

@@ -29,12 +29,15 @@ class ExecutorConfig:
     """Longest wait for the detections of a frame taken after an action."""
     belief_timeout_s: float = 120.0
     """Longest wait for the belief node's answer to an update."""
+    update_resend_s: float = 30.0
+    """An update still unanswered after this long is sent again (the node applies a
+    frame's update once; a repeat only brings the belief again)."""
     seed: int = 0
     """Base seed of the planning calls (call i uses seed + i)."""
 
     def __post_init__(self) -> None:
         for name in ("num_simulations", "max_steps", "plan_deadline_s", "planner_silence_s",
                      "answer_timeout_s", "trajectory_timeout_s", "perception_timeout_s",
-                     "belief_timeout_s"):
+                     "belief_timeout_s", "update_resend_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")

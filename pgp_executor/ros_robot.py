@@ -176,14 +176,25 @@ class RosRobot:
         executed = self._executed if self._executed is not None else action
         self._executed = None
         msg = HistoryStep(action=action_to_msg(executed), observation=self._frame_msg)
-        self.update_pub.publish(msg)
         self.history.append(HistoryStep(action=action_to_msg(action),
                                         observation=self._planner_obs))
 
         def answered():
             belief = self.latest("belief")
             return belief is not None and belief.header.stamp == stamp
-        self._wait(answered, self.config.belief_timeout_s, "the updated belief")
+        # The belief node applies each frame's update once and answers a repeat with the
+        # belief again, so a resend is safe where a lost update would end the episode.
+        deadline = time.monotonic() + self.config.belief_timeout_s
+        while True:
+            self.update_pub.publish(msg)
+            wait = min(self.config.update_resend_s, deadline - time.monotonic())
+            try:
+                self._wait(answered, max(wait, 0.0), "the updated belief")
+                break
+            except RobotUnavailable:
+                if self.canceled() or time.monotonic() >= deadline:
+                    raise
+                self.node.get_logger().warning("no updated belief yet; update sent again")
         return self.belief_from_msg(self.latest("belief"))
 
     def belief_from_msg(self, msg: Belief) -> ParticleBelief:

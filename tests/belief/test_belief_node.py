@@ -77,7 +77,7 @@ def _perceived(truth, image) -> list[PerceivedObject]:
 
 
 @pytest.fixture(scope="module")
-def io(belief_node, ros_client, rendered):
+def io(belief_node, ros_client, rendered) -> Iterator[tuple[dict, dict]]:
     node = ros_client.node
     pubs = {
         "rgb": node.create_publisher(Image, "/camera/color/image_raw", 10),
@@ -92,7 +92,15 @@ def io(belief_node, ros_client, rendered):
             "errors": Recorder(ros_client, String, "/belief/errors")}
     wait_for(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 30.0,
              f"belief subscriptions; log:\n{belief_node.log()}")
-    return pubs, recs
+    # Like sim_bridge, camera_info and joint states stream (best effort) at 10 Hz: a
+    # single message on a sensor-data topic may be lost.
+    k = rendered[3]
+    info = camera_info(k.width, k.height, k.fx, k.fy, k.cx, k.cy, Time(sec=1), "cam")
+    joints = JointState(name=list(ARM_JOINT_NAMES), position=list(REST_POSITIONS))
+    timer = node.create_timer(0.1, lambda: (pubs["info"].publish(info),
+                                            pubs["joints"].publish(joints)))
+    yield pubs, recs
+    node.destroy_timer(timer)
 
 
 def _send_frame(pubs, rendered, sec: int) -> Time:
@@ -172,10 +180,34 @@ def test_bad_input_is_rejected_and_updates_are_served(io, rendered, belief_node)
     step.observation.depth = numpy_to_image(image.depth, "32FC1",
                                             stamp, "cam")
     step.observation.grasp_contact = False
-    pubs["update"].publish(step)
-    wait_for(lambda: recs["belief"].messages[-1].header.stamp.sec == 200, 90.0,
-             f"the updated belief; log:\n{belief_node.log()}")
+    _send_until_answered(pubs["update"], step,
+                         lambda: recs["belief"].messages[-1].header.stamp.sec == 200, 90.0,
+                         lambda: f"the updated belief; log:\n{belief_node.log()}")
     updated = recs["belief"].messages[-1]
     assert len(updated.particles) == PARTICLES
     assert all(p.held_object == -1 for p in updated.particles)
     assert sum(p.weight for p in updated.particles) == pytest.approx(1.0)
+    # A resent update (the client heard no answer) brings the belief again, unchanged:
+    # the frame is applied once.
+    count = len(recs["belief"].messages)
+    pubs["update"].publish(step)
+    wait_for(lambda: len(recs["belief"].messages) > count, 30.0,
+             f"the belief sent again; log:\n{belief_node.log()}")
+    again = recs["belief"].messages[-1]
+    assert again.header.stamp.sec == 200
+    assert [p.objects for p in again.particles] == [p.objects for p in updated.particles]
+    assert "already applied" in belief_node.log()
+
+
+def _send_until_answered(publisher, msg, answered, timeout: float, what,
+                         resend_s: float = 20.0) -> None:
+    """Publish msg, again every resend_s, until answered() (as the executor does)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        publisher.publish(msg)
+        end = min(deadline, time.monotonic() + resend_s)
+        while time.monotonic() < end:
+            if answered():
+                return
+            time.sleep(0.02)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what()}")
