@@ -131,41 +131,63 @@ def _rotation_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def icp(cloud: np.ndarray, model: ShapeModel, position: np.ndarray, yaw: float,
-        config: RefineConfig) -> tuple[np.ndarray, float]:
-    """(position, yaw) that fit the model's surface to the observed world points.
+def icp(cloud: np.ndarray, model: ShapeModel, positions: np.ndarray, yaws: np.ndarray,
+        config: RefineConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(positions, yaws) that fit the model's surface to the observed world points, from
+    each start (positions (S, 3), yaws (S,)) at once: one tree query and one batched solve
+    per iteration for all starts, where a loop over starts spent most of a frame.
 
     Gauss-Newton on point-to-plane plus weighted point-to-point residuals in the object
-    frame, over a small yaw about the object's z axis and a translation.
+    frame, over a small yaw about the object's z axis and a translation. A start stops
+    moving once its step is below 1e-5 or fewer than 6 points correspond.
     """
-    position = np.asarray(position, dtype=float).copy()
+    positions = np.array(positions, dtype=float).reshape(-1, 3)
+    yaws = np.array(yaws, dtype=float).reshape(-1)
+    starts, points = len(yaws), len(cloud)
     w = config.point_to_point_weight
     free = 4 if config.fit_height else 3  # (yaw, x, y[, z])
+    moving = np.ones(starts, dtype=bool)
     for it in range(config.iterations):
+        if not moving.any():
+            break
         bound = config.start_correspondence + (config.end_correspondence
                                                - config.start_correspondence) * (
             it / max(config.iterations - 1, 1))
-        rotation = _rotation_z(yaw)
-        local = (cloud - position) @ rotation
-        distance, index = model.tree.query(local, distance_upper_bound=bound)
-        ok = np.isfinite(distance)
-        if ok.sum() < 6:
-            break
-        q, m, n = local[ok], model.points[index[ok]], model.normals[index[ok]]
-        turn = np.stack([-m[:, 1], m[:, 0], np.zeros(len(m))], axis=1)  # z x m
-        plane_j = np.concatenate([np.sum(n * turn, axis=1, keepdims=True), n], axis=1)
-        plane_r = np.sum((m - q) * n, axis=1)
-        point_j = np.concatenate([turn.reshape(-1, 1), np.tile(np.eye(3), (len(m), 1))], axis=1)
-        point_r = (m - q).reshape(-1)
-        jac = np.concatenate([plane_j, np.sqrt(w) * point_j])[:, :free]
-        res = np.concatenate([plane_r, np.sqrt(w) * point_r])
-        step = np.zeros(4)
-        step[:free] = np.linalg.solve(jac.T @ jac + 1e-6 * np.eye(free), -jac.T @ res)
-        position = position + rotation @ step[1:]
-        yaw += float(step[0])
-        if np.abs(step).max() < 1e-5:
-            break
-    return position, float(np.angle(np.exp(1j * yaw)))
+        c, s = np.cos(yaws), np.sin(yaws)
+        rotations = np.zeros((starts, 3, 3))
+        rotations[:, 0, 0], rotations[:, 0, 1], rotations[:, 1, 0] = c, -s, s
+        rotations[:, 1, 1], rotations[:, 2, 2] = c, 1.0
+        local = (cloud[None] - positions[:, None]) @ rotations
+        distance, index = model.tree.query(local.reshape(-1, 3), distance_upper_bound=bound)
+        ok = np.isfinite(distance).reshape(starts, points)
+        index = np.where(ok.reshape(-1), index, 0).reshape(starts, points)
+        moving &= ok.sum(axis=1) >= 6
+        m, n = model.points[index], model.normals[index]  # (S, N, 3)
+        weight = ok & moving[:, None]
+        turn = np.stack([-m[..., 1], m[..., 0], np.zeros_like(m[..., 0])], axis=-1)
+        plane_j = np.concatenate([np.sum(n * turn, axis=-1, keepdims=True), n], axis=-1)
+        plane_r = np.sum((m - local) * n, axis=-1)
+        point_r = m - local
+        # Normal equations: the point-to-point rows of a point are [turn_k, e_k], k = x, y, z.
+        weighted = plane_j * weight[..., None]
+        jtj = weighted.transpose(0, 2, 1) @ plane_j
+        jtr = np.sum(weighted * plane_r[..., None], axis=1)
+        ww = w * weight
+        jtj[:, 0, 0] += np.sum(ww * np.sum(turn**2, axis=-1), axis=1)
+        cross = np.sum(ww[..., None] * turn, axis=1)
+        jtj[:, 0, 1:] += cross
+        jtj[:, 1:, 0] += cross
+        jtj[:, 1:, 1:] += ww.sum(axis=1)[:, None, None] * np.eye(3)
+        jtr[:, 0] += np.sum(ww * np.sum(turn * point_r, axis=-1), axis=1)
+        jtr[:, 1:] += np.sum(ww[..., None] * point_r, axis=1)
+        steps = np.zeros((starts, 4))
+        steps[:, :free] = np.linalg.solve(
+            jtj[:, :free, :free] + 1e-6 * np.eye(free), -jtr[:, :free, None])[..., 0]
+        steps[~moving] = 0.0
+        positions += (rotations @ steps[:, 1:, None])[..., 0]
+        yaws += steps[:, 0]
+        moving &= np.abs(steps).max(axis=1) >= 1e-5
+    return positions, np.angle(np.exp(1j * yaws))
 
 
 def nearest_depth(depth: np.ndarray) -> np.ndarray:
@@ -206,11 +228,9 @@ def refine(cloud: np.ndarray, object_class: ObjectClass, positions: np.ndarray,
     if len(cloud) > config.max_points:
         cloud = cloud[rng.choice(len(cloud), config.max_points, replace=False)]
     model = shape_model(object_class, config.spacing)
-    fits = []
-    for position, yaw in zip(positions, yaws, strict=True):
-        p, y = icp(cloud, model, position, float(yaw), config)
-        fits.append(score(cloud, model, p, y, near_depth, camera, config))
-    return fits
+    fitted, fitted_yaws = icp(cloud, model, positions, yaws, config)
+    return [score(cloud, model, p, float(y), near_depth, camera, config)
+            for p, y in zip(fitted, fitted_yaws, strict=True)]
 
 
 def draw_poses(fits: list[Fit], count: int, position_std: float, yaw_std: float,

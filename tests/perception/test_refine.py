@@ -57,10 +57,17 @@ def test_icp_recovers_a_perturbed_pose(scene):
     model = shape_model(CLASSES[c].world_class, CONFIG.spacing)
     truth, true_yaw = sample.positions[k], float(sample.yaws[k])
     start = truth + np.array([0.012, -0.01, 0.0])  # on the shelf: z is not fitted
-    position, yaw = icp(cloud, model, start, true_yaw + math.radians(10), CONFIG)
-    assert position[2] == truth[2]
-    assert np.linalg.norm(position - truth) < 0.004
-    assert math.degrees(yaw_error(yaw, true_yaw, CLASSES[c].yaw_symmetry)) < 3.0
+    # Two starts at once; each converges as it would alone.
+    starts = np.stack([start, truth + np.array([-0.008, 0.012, 0.0])])
+    start_yaws = true_yaw + np.radians([10.0, -8.0])
+    positions, yaws = icp(cloud, model, starts, start_yaws, CONFIG)
+    for position, yaw in zip(positions, yaws, strict=True):
+        assert position[2] == truth[2]
+        assert np.linalg.norm(position - truth) < 0.004
+        assert math.degrees(yaw_error(float(yaw), true_yaw, CLASSES[c].yaw_symmetry)) < 3.0
+    alone, alone_yaw = icp(cloud, model, starts[1:], start_yaws[1:], CONFIG)
+    np.testing.assert_allclose(alone[0], positions[1], atol=1e-9)
+    assert alone_yaw[0] == pytest.approx(yaws[1], abs=1e-9)
 
 
 def test_shape_score_is_perfect_at_the_truth_and_worse_elsewhere(scene):
