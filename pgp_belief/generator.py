@@ -152,7 +152,8 @@ class BeliefGenerator:
     def generate(self, evidence: Sequence[ObjectEvidence], rng: np.random.Generator,
                  joints: np.ndarray | None = None, count: int | None = None
                  ) -> list[FetchState]:
-        """count (default n_particles) accepted particles, nothing held."""
+        """count (default n_particles) accepted particles, nothing held. They carry no
+        rendered cloud (the Belief message has none; domain.observe renders one)."""
         cfg = self.config
         count = cfg.n_particles if count is None else count
         joints = REST_POSITIONS.copy() if joints is None else np.asarray(joints, dtype=float)
@@ -173,7 +174,7 @@ class BeliefGenerator:
                     continue
             if check_particle(self.domain, state, roles, cfg):
                 continue
-            particles.append(self.domain.observe(state)[0])
+            particles.append(state)
             if len(particles) == count:
                 return particles
         raise BeliefGenerationError(

@@ -110,6 +110,19 @@ class StepSummary:
     target_in_goal_probability: float
 
 
+def step_line(step: StepSummary) -> str:
+    """The one-line account of a step that the node logs and publishes (the demo prints
+    it and captions its figure with the part before " value")."""
+    a = step.action
+    what = (f"PICK object {a.object_index}" if a.kind == PICK else
+            f"PLACE at ({a.place_position[0]:.2f}, {a.place_position[1]:.2f})")
+    return (f"step {step.step}: {what} value {step.value:.1f} planned in "
+            f"{step.planning_time_s:.1f} s, "
+            f"{'ok' if step.act.success else 'failed: ' + step.act.error}; belief "
+            f"{step.particles} particles, P(target in goal) "
+            f"{step.target_in_goal_probability:.2f}")
+
+
 @dataclass
 class EpisodeResult:
     outcome: Outcome

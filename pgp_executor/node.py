@@ -23,6 +23,7 @@ from pgp_executor.loop import (
     State,
     StepSummary,
     estimate_for,
+    step_line,
 )
 from pgp_executor.motion import MotionPlanner
 from pgp_executor.ros_robot import RobotUnavailable, RosRobot
@@ -131,11 +132,7 @@ class ExecutorNode(Node):
                 goal_handle.publish_feedback(Fetch.Feedback(state=state.value))
 
             def on_step(step: StepSummary) -> None:
-                line = (f"step {step.step}: {step.action.kind} value {step.value:.1f} "
-                        f"planned in {step.planning_time_s:.1f} s, "
-                        f"{'ok' if step.act.success else 'failed: ' + step.act.error}; "
-                        f"belief {step.particles} particles, "
-                        f"P(target in goal) {step.target_in_goal_probability:.2f}")
+                line = step_line(step)
                 self.get_logger().info(line)
                 self.steps_pub.publish(String(data=line))
                 goal_handle.publish_feedback(Fetch.Feedback(

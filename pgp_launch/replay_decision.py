@@ -18,6 +18,7 @@ import argparse
 import dataclasses
 import json
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,6 +114,7 @@ def replay_graph(settings: ReplaySettings, log_root: Path) -> GraphConfig:
 # nodes subscribe only once their models are loaded, after they joined the graph.
 SUBSCRIBERS = {"/camera/color/image_raw": 2, "/camera/depth/image_raw": 1,
                "/camera/camera_info": 2, "/joint_states": 1, "/clock": 3}
+_MATCH_SETTLE_S = 1.0
 
 
 class _Recorded:
@@ -208,6 +210,9 @@ def _wait_for_subscribers(player: Player, timeout_s: float, log_dir: Path) -> No
         return all(player.publishers[t].get_subscription_count() >= n
                    for t, n in SUBSCRIBERS.items() if t in player.publishers)
     wait_for(ready, timeout_s, f"the nodes' subscriptions to the bag's topics; logs in {log_dir}")
+    # Discovery is not symmetric: this side can see a subscription before that side has
+    # matched this publisher, and a best-effort camera message sent then is dropped.
+    time.sleep(_MATCH_SETTLE_S)
 
 
 def replay_decision(bag_path: Path, settings: ReplaySettings, log_root: Path,

@@ -45,9 +45,16 @@ class PlannerConfig:
     """Each folder holds value.pt and policy.pt (pgp_planner.learning checkpoints with the
     fetching image encoder); loaded on the method's first request, then kept."""
 
+    final_selection: str = "q"
+    """The root action a call returns (POMCPOWOptions.final_selection): "q" (the
+    paper's argmax Q) or "visits" (the most visited child). With the demo's 20
+    simulations "visits" fetched 1 of 5 default seeds, as "q" did (README)."""
+
     def __post_init__(self) -> None:
         if self.check_every < 1 or self.max_simulations < 1:
             raise ValueError("check_every and max_simulations must be >= 1")
+        if self.final_selection not in ("q", "visits"):
+            raise ValueError("final_selection must be 'q' or 'visits'")
 
 
 @dataclass(frozen=True)
@@ -107,7 +114,8 @@ class FetchPlanner:
         remaining = max(1, fetch.horizon - len(request.history))
         options = fetch.search_options(
             num_simulations=request.num_simulations, seed=request.seed,
-            check_every=self.config.check_every, max_depth=remaining)
+            check_every=self.config.check_every, max_depth=remaining,
+            final_selection=self.config.final_selection)
         deadline = None if request.deadline_s is None else time.monotonic() + request.deadline_s
         report = None if on_progress is None else (
             lambda tree, done: on_progress(progress_of(tree, done)))

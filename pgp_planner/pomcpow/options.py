@@ -35,11 +35,18 @@ class POMCPOWOptions:
     simulations of one wave spread over the tree; replaced by the real return on backup."""
     seed: int = 0
     """Seed of the search's random stream; the same seed gives the same tree."""
+    final_selection: str = "q"
+    """The action a call returns: "q", the paper's argmax Q(b, a) over visited root
+    children; or "visits", the most visited (ties by Q), robust where the budget is
+    small: a child seen once was scored only in the particle it was sampled from."""
 
     def __post_init__(self) -> None:
         if self.check_every < 1 or self.wave_size < 1:
             raise ValueError("check_every and wave_size must be >= 1")
         if not 0.0 < self.discount <= 1.0:
             raise ValueError("discount must be in (0, 1]")
+        if self.final_selection not in ("q", "visits"):
+            raise ValueError(f"final_selection must be 'q' or 'visits', got "
+                             f"{self.final_selection!r}")
         if min(self.k_action, self.k_observation) <= 0.0:
             raise ValueError("widening constants k must be positive")

@@ -64,7 +64,7 @@ class SearchResult:
     """What one planning call returns."""
 
     action: Action
-    """argmax_a Q(b, a) over the visited root children."""
+    """The chosen root child (options.final_selection: argmax Q, or the most visited)."""
     value: float
     root_children: list[RootChild]
     simulations: int
@@ -290,7 +290,10 @@ class POMCPOW:
         children = [RootChild(tree.a_action[c], tree.q(c), int(tree.a_visits[c]))
                     for c in tree.b_children[ROOT]]
         visited = [c for c in children if c.visits > 0]
-        best = max(visited, key=lambda c: c.q)
+        if self.options.final_selection == "visits":
+            best = max(visited, key=lambda c: (c.visits, c.q))
+        else:
+            best = max(visited, key=lambda c: c.q)
         return SearchResult(best.action, best.q, children, done, elapsed, tree.max_depth,
                             tree.num_belief, tree.num_action, stop_reason, tree, records)
 

@@ -49,7 +49,6 @@ def test_every_particle_passes_every_rejection_test(domain, hidden_scene):
         assert not state.objects[0].is_target and not state.objects[1].is_target
         assert state.objects[2].is_target  # the hidden target comes last
         assert not np.any(domain.world.capture(camera).segmentation == 2)
-        assert state.cloud is not None
     hidden_classes = {s.objects[2].class_name for s in particles}
     assert hidden_classes <= {CLASS_NAMES[c] for c in TARGET_CLASSES}
 

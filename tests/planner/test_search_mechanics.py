@@ -220,3 +220,19 @@ def test_fast_rng_is_seeded_and_its_weighted_draws_follow_the_weights():
     uniforms = np.array([rng.random() for _ in range(20000)])
     assert uniforms.min() >= 0.0 and uniforms.max() < 1.0
     assert abs(uniforms.mean() - 0.5) < 0.01
+
+
+@pytest.mark.parametrize("selection", ["q", "visits"])
+def test_final_selection_returns_the_best_or_the_most_visited_root_child(selection):
+    options = POMCPOWOptions(num_simulations=60, final_selection=selection)
+    result = POMCPOW(_far_goal_room(), options).search(_belief(), seed=5)
+    visited = [c for c in result.root_children if c.visits > 0]
+    assert len(visited) > 1
+    key = (lambda c: c.q) if selection == "q" else (lambda c: (c.visits, c.q))
+    best = max(visited, key=key)
+    assert result.action == best.action and result.value == best.q
+
+
+def test_unknown_final_selection_is_rejected():
+    with pytest.raises(ValueError, match="final_selection"):
+        POMCPOWOptions(final_selection="robust")
