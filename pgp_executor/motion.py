@@ -232,7 +232,8 @@ class MotionPlanner:
     def _aimed(self, state: FetchState, action: FetchAction) -> tuple[np.ndarray, np.ndarray]:
         """The planned contact if the cup fits the estimate's top face there with
         PickAim.margin to spare, else the face point nearest the object's centre where it
-        fits; the World shows the estimate."""
+        fits, else (no face fits in the estimate) the planned contact; the World shows the
+        estimate."""
         world, config = self.domain.world, self.domain.config
         index, pose = action.object_index, state.objects[action.object_index]
         top = float(pose.position[2] + pose.size[2] / 2)
@@ -251,8 +252,10 @@ class MotionPlanner:
             contact = contact_on_top(world, index, xy, top, config)
             if contact is not None:
                 return contact
-        raise MotionError(Failure.INVALID_ACTION,
-                          f"object {index} has no top face the cup fits in the scene estimate")
+        # The estimate shows no face the cup fits (the object tilted on a guess of the
+        # hidden target, say): the planner's contact, valid in its particle, is the best
+        # aim there is; the guarded descent finds the real top.
+        return action.contact_point, action.contact_normal
 
     def _realise_place(self, state: FetchState, action: FetchAction, seed: int
                        ) -> FetchAction | None:

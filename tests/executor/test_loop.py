@@ -296,3 +296,18 @@ def test_a_pick_of_a_guessed_object_runs_in_a_particle_the_contact_is_on():
     assert estimate_for(belief, pick, LoopConfig()) is guesses[-1]
     localised = ParticleBelief([at(0.1), at(0.105), at(0.11)], np.full(3, 1 / 3))
     assert estimate_for(localised, pick, LoopConfig()) is localised.particles[1]
+
+
+def test_a_pick_whose_face_the_estimate_covers_keeps_the_planned_contact(robot):
+    estimate = robot.initial_belief().particles[0]
+    action = robot.planner.domain.sample_pick(estimate, FastRng(2), 1)
+    assert action is not None
+    # In this estimate another box lies on object 1's top face: no cup position fits.
+    box, other = estimate.objects[1], estimate.objects[2]
+    on_top = dataclasses.replace(other, position=box.position + np.array(
+        [0.0, 0.0, (box.size[2] + other.size[2]) / 2 + 0.001]), yaw=box.yaw)
+    covered = dataclasses.replace(estimate, objects=(estimate.objects[0], box, on_top))
+    robot.motion.domain.show(covered)
+    point, normal = robot.motion._aimed(covered, action)
+    np.testing.assert_allclose(point, action.contact_point)
+    np.testing.assert_allclose(normal, action.contact_normal)
