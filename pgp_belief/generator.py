@@ -71,6 +71,13 @@ def check_particle(domain: FetchDomain, state: FetchState, looks_red: Sequence[b
     """Reasons the particle breaks a rejection test (empty = accepted); looks_red per object
     (None: no colour evidence, e.g. the hidden target)."""
     domain.show(state)
+    return shown_particle_violations(domain, state, looks_red, config)
+
+
+def shown_particle_violations(domain: FetchDomain, state: FetchState,
+                              looks_red: Sequence[bool | None],
+                              config: GeneratorConfig) -> list[str]:
+    """check_particle for a state the domain's World already shows."""
     world, client = domain.world, domain.world.client
     reasons = []
     for i, (o, red) in enumerate(zip(state.objects, looks_red, strict=True)):
@@ -168,11 +175,11 @@ class BeliefGenerator:
             if hidden:
                 objects.append(self._hidden_target(rng))
             state = FetchState(tuple(objects), -1, joints)
-            if hidden:
-                self.domain.show(state)
-                if sees_object(self.domain.world, len(objects) - 1, objects[-1], self._camera):
-                    continue
-            if check_particle(self.domain, state, roles, cfg):
+            self.domain.show(state)
+            if hidden and sees_object(self.domain.world, len(objects) - 1, objects[-1],
+                                      self._camera):
+                continue
+            if shown_particle_violations(self.domain, state, roles, cfg):
                 continue
             particles.append(state)
             if len(particles) == count:

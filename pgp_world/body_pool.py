@@ -32,25 +32,30 @@ class BodyPool:
         self._parked: defaultdict[PoolKey, list[int]] = defaultdict(list)
         self._slots: dict[int, int] = {}
 
-    def take(self, objects: Sequence[SceneObject]) -> tuple[int, ...]:
-        """A body for each object, at the parking positions new bodies always had
-        (0, 0, 5 + i); the caller poses them."""
-        bodies = []
-        for i, scene_object in enumerate(objects):
-            spot = (0.0, 0.0, 5.0 + i)
-            parked = self._parked[_key(scene_object)]
-            if parked:
-                body = parked.pop()
-                p.changeDynamics(body, -1, mass=scene_object.object_class.mass,
-                                 physicsClientId=self._client)
-                p.resetBasePositionAndOrientation(body, spot, (0.0, 0.0, 0.0, 1.0),
-                                                  physicsClientId=self._client)
-            else:
-                body = create_body(self._client, self._shapes, scene_object, self._friction,
-                                   spot)
-                self._slots[body] = len(self._slots)
-            bodies.append(body)
-        return tuple(bodies)
+    def swap(self, current: Sequence[tuple[SceneObject, int]],
+             objects: Sequence[SceneObject]) -> tuple[int, ...]:
+        """Bodies for a new scene's objects. A slot whose object has the class and role
+        it had keeps its body where it is; the others get a parked or new body at
+        (0, 0, 5 + i), and the bodies no slot keeps are parked. The caller poses them."""
+        keep = [i < len(current) and _key(current[i][0]) == _key(o)
+                for i, o in enumerate(objects)]
+        self.park(pair for i, pair in enumerate(current) if i >= len(keep) or not keep[i])
+        return tuple(current[i][1] if kept else self._take(o, i)
+                     for i, (o, kept) in enumerate(zip(objects, keep, strict=True)))
+
+    def _take(self, scene_object: SceneObject, i: int) -> int:
+        spot = (0.0, 0.0, 5.0 + i)
+        parked = self._parked[_key(scene_object)]
+        if not parked:
+            body = create_body(self._client, self._shapes, scene_object, self._friction, spot)
+            self._slots[body] = len(self._slots)
+            return body
+        body = parked.pop()
+        p.changeDynamics(body, -1, mass=scene_object.object_class.mass,
+                         physicsClientId=self._client)
+        p.resetBasePositionAndOrientation(body, spot, (0.0, 0.0, 0.0, 1.0),
+                                          physicsClientId=self._client)
+        return body
 
     def park(self, objects: Iterable[tuple[SceneObject, int]]) -> None:
         """Keep these (object, body) pairs for later scenes, static and out of the way."""

@@ -160,14 +160,15 @@ class World:
         self.scenario, self.seed, self.sim_time = None, None, 0.0
 
     def _replace_objects(self, objects: tuple[SceneObject, ...]) -> None:
-        """Bodies for a new scene's objects (parked, unposed); the old ones go to the pool.
-        Saved states of the previous scene become invalid and are removed."""
+        """Bodies for a new scene's objects (unposed; BodyPool.swap keeps a slot's body
+        when its class and role stay). Saved states of the previous scene become invalid
+        and are removed."""
         self._release()
         for state_id in list(self._snapshots):
             self.remove_state(state_id)
-        self._pool.park(zip(self._objects, self._bodies, strict=True))
+        self._bodies = self._pool.swap(tuple(zip(self._objects, self._bodies, strict=True)),
+                                       objects)
         self._objects = objects
-        self._bodies = self._pool.take(objects)
         self._update_lookup()
 
     def set_object_pose(self, index: int, position: np.ndarray, orientation: np.ndarray) -> None:
