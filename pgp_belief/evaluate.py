@@ -5,7 +5,10 @@ A particle is near the true state when every object the camera sees (>= min_pixe
 pixels) has a particle object of the same class within position_tolerance and
 yaw_tolerance (yaw up to the class's symmetry); "full" also asks the same of a hidden
 target with the looser hidden tolerances, since nothing observes it. Every particle is
-re-checked against every rejection test.
+re-checked against every rejection test; the hidden target counts as visible, as the
+scene's objects do, from min_pixels pixels on (the detector is trained on objects of 12
+pixels or more at its input, min_pixels at the camera's; the generator's ray test, 12 mm
+apart, can miss a sliver of one or two pixels).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from pgp_belief.generator import BeliefGenerationError, BeliefGenerator, check_particle
@@ -107,6 +111,7 @@ def evaluate_belief(perception: Perception, generator: BeliefGenerator, scenes: 
             visible = [k for k in range(len(truth.objects))
                        if np.sum(image.segmentation == k) >= min_pixels]
             hidden_flags.append(0 not in visible)
+            torch.manual_seed(first_seed + i)  # dropout masks: the same scene, the same run
             found = perception.perceive(image.rgb, image.depth, camera, rng)
             evidence = evidence_from(found)
             try:
@@ -121,10 +126,10 @@ def evaluate_belief(perception: Perception, generator: BeliefGenerator, scenes: 
             for state in particles:
                 particles_total += 1
                 bad = check_particle(generator.domain, state, roles, generator.config)
-                if hidden:
+                if hidden:  # visible as the scene's objects are: min_pixels or more
                     seen = generator.domain.world.capture(generator.config.camera)
-                    bad += ["hidden target visible"] if np.any(
-                        seen.segmentation == len(state.objects) - 1) else []
+                    bad += ["hidden target visible"] if np.sum(
+                        seen.segmentation == len(state.objects) - 1) >= min_pixels else []
                 violations += bool(bad)
             near_visible.append(any(_near(s, truth, visible, tol, False) for s in particles))
             near_full.append(any(_near(s, truth, visible, tol, True) for s in particles))

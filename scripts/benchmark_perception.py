@@ -50,6 +50,7 @@ def main() -> None:
         for i in range(args.frames + 1):  # frame 0 warms up (allocations, caches)
             world.reset("unknown_classes", args.first_seed + i)
             image = world.capture(camera_config)
+            torch.manual_seed(i)  # dropout masks: runs of the benchmark draw alike
             start = time.perf_counter()
             objects = perception.perceive(image.rgb, image.depth, camera, rng)
             middle = time.perf_counter()
