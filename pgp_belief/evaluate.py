@@ -100,7 +100,7 @@ def evaluate_belief(perception: Perception, generator: BeliefGenerator, scenes: 
     world = World()
     rng = np.random.default_rng(first_seed)
     near_visible, near_full, failures, violations, particles_total = [], [], 0, 0, 0
-    hidden_flags = []
+    hidden_flags, short = [], 0
     try:
         for i in tqdm(range(scenes), desc="belief", disable=not progress):
             world.reset("unknown_classes", first_seed + i)
@@ -121,6 +121,7 @@ def evaluate_belief(perception: Perception, generator: BeliefGenerator, scenes: 
                 near_visible.append(False)
                 near_full.append(False)
                 continue
+            short += len(particles) < generator.config.n_particles
             hidden = generator.config.hidden_target and not any(e.looks_red for e in evidence)
             roles = [e.looks_red for e in evidence] + ([None] if hidden else [])
             for state in particles:
@@ -139,7 +140,8 @@ def evaluate_belief(perception: Perception, generator: BeliefGenerator, scenes: 
     nv, nf = np.array(near_visible), np.array(near_full)
     return {
         "scenes": scenes, "scenes_target_hidden": int(hidden_arr.sum()),
-        "generation_failures": failures, "particles": particles_total,
+        "generation_failures": failures, "short_beliefs": short,
+        "particles": particles_total,
         "particles_violating_a_rejection_test": violations,
         "near_visible_rate": float(nv.mean()),
         "near_full_rate": float(nf.mean()),

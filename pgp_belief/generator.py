@@ -46,7 +46,11 @@ class GeneratorConfig:
     """Poses drawn per label from the object's pose samples of that class."""
     n_particles: int = 32
     max_draws: int = 2000
-    """Combinations tried before giving up."""
+    """Combinations tried before giving up ..."""
+    min_particles: int = 1
+    """... then a belief of at least this many particles is returned short (a caller sees
+    len < count; the node says so), fewer is an error: a belief of 20 good particles
+    serves the planner better than none."""
     tolerance: float = 0.001
     """Penetration (m) still counted as touching, not colliding."""
     grasp_grid: int = 5
@@ -159,8 +163,9 @@ class BeliefGenerator:
     def generate(self, evidence: Sequence[ObjectEvidence], rng: np.random.Generator,
                  joints: np.ndarray | None = None, count: int | None = None
                  ) -> list[FetchState]:
-        """count (default n_particles) accepted particles, nothing held. They carry no
-        rendered cloud (the Belief message has none; domain.observe renders one)."""
+        """count (default n_particles) accepted particles, nothing held; fewer (at least
+        min_particles) when max_draws ran out. They carry no rendered cloud (the Belief
+        message has none; domain.observe renders one)."""
         cfg = self.config
         count = cfg.n_particles if count is None else count
         joints = REST_POSITIONS.copy() if joints is None else np.asarray(joints, dtype=float)
@@ -184,5 +189,7 @@ class BeliefGenerator:
             particles.append(state)
             if len(particles) == count:
                 return particles
+        if len(particles) >= min(cfg.min_particles, count):
+            return particles
         raise BeliefGenerationError(
             f"{len(particles)} of {count} particles passed in {cfg.max_draws} draws")

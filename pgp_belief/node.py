@@ -179,6 +179,11 @@ class BeliefNode(Node):
             self._particles = self.generator.generate(found, self._rng(msg.header.stamp, 0),
                                                      self._joints)
             self._weights = np.full(len(self._particles), 1.0 / len(self._particles))
+            if len(self._particles) < self.config.n_particles:
+                self.get_logger().warning(
+                    f"belief of {len(self._particles)} of {self.config.n_particles} particles:"
+                    f" no more passed the rejection tests in "
+                    f"{self.generator.config.max_draws} draws")
             self._publish(msg.header.stamp, False)
 
     def _on_update(self, msg: HistoryStep) -> None:

@@ -17,6 +17,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import torch
 from scipy.ndimage import binary_erosion
 from tqdm import tqdm
 
@@ -106,7 +107,8 @@ def evaluate(data: Path, perception: Perception, min_pixels: int = 48,
     rng = np.random.default_rng(seed)
     report = _Report()
     scenes = list(read_scenes(data))[:limit]
-    for scene in tqdm(scenes, desc="evaluate", disable=not progress):
+    for i, scene in enumerate(tqdm(scenes, desc="evaluate", disable=not progress)):
+        torch.manual_seed(seed + i)  # dropout masks: the same scene, the same run
         truth_masks, truth_labels, truth_index, ignore = _truth(scene, min_pixels)
         single = perception.detector.detect(rgbd_tensor(scene.rgb, scene.depth), 1)
         report.add("single", [d.mask >= 0.5 for d in single], [d.score for d in single],

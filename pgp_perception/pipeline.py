@@ -23,7 +23,7 @@ from scipy.ndimage import binary_erosion
 
 from pgp_perception.classes import CLASSES
 from pgp_perception.detector.data import rgbd_tensor
-from pgp_perception.detector.mc_dropout import MCDropoutDetector, load_detector
+from pgp_perception.detector.mc_dropout import MCDropoutDetector, ObjectDetection, load_detector
 from pgp_perception.geometry import CameraModel, masked_cloud
 from pgp_perception.pose.sampler import PoseEstimator, PoseSamples
 from pgp_perception.refine import (
@@ -58,6 +58,11 @@ class PerceptionConfig:
     """Objects with fewer valid depth points get no pose samples."""
     red_margin: float = 40.0
     """An object looks red when mean R exceeds mean G by this much (0..255)."""
+    duplicate_overlap: float = 0.5
+    """Two detections whose masks share more than this fraction of the smaller one are one
+    object seen twice (a fragment box beside the whole one escapes the detector's box
+    NMS): the lower-scored goes. Duplicates put two objects in one place, and no belief
+    particle can pass the collision test."""
     refine_poses: bool = True
     """ICP-fit pose samples to the class's shape and fuse the shape likelihood into p(c | o).
     Every class of the object's colour role is fitted, besides those the detector finds
@@ -96,6 +101,20 @@ class PerceivedObject:
     poses: tuple[PoseHypothesis, ...]
 
 
+def without_duplicates(found: list[ObjectDetection], mask_threshold: float,
+                       overlap: float) -> list[ObjectDetection]:
+    """The detections, best score first, minus any whose mask overlaps a kept one's by
+    more than ``overlap`` of the smaller mask."""
+    kept: list[tuple[ObjectDetection, np.ndarray]] = []
+    for d in sorted(found, key=lambda d: -float(d.score)):
+        mask = d.mask >= mask_threshold
+        area = max(int(mask.sum()), 1)
+        if all(np.logical_and(mask, other).sum()
+               <= overlap * min(area, max(int(other.sum()), 1)) for _, other in kept):
+            kept.append((d, mask))
+    return [d for d, _ in kept]
+
+
 class Perception:
     """Detector + pose estimators."""
 
@@ -113,7 +132,8 @@ class Perception:
                  rng: np.random.Generator) -> list[PerceivedObject]:
         """Objects of one frame (rgb (H, W, 3) uint8, depth (H, W) metres, NaN = none)."""
         cfg = self.config
-        found = self.detector.detect(rgbd_tensor(rgb, depth), cfg.mc_samples)
+        detections = self.detector.detect(rgbd_tensor(rgb, depth), cfg.mc_samples)
+        found = without_duplicates(detections, cfg.mask_threshold, cfg.duplicate_overlap)
         near_depth = nearest_depth(depth) if cfg.refine_poses else None
         objects = []
         for d in sorted(found, key=lambda d: float(d.box[0] + d.box[2])):

@@ -104,3 +104,17 @@ def test_covered_top_face_has_no_grasp(domain):
                          above.position + np.array([0.0, 0.0, 0.1205]), above.yaw, above.size)
     reasons = check_particle(domain, _state(below, lifted), [False, False], CONFIG)
     assert reasons == ["object 0: no top-face suction grasp"]
+
+
+def test_draws_running_out_give_a_short_belief_or_an_error(domain, hidden_scene):
+    rng = np.random.default_rng(5)
+    evidence = evidence_of(hidden_scene, rng, [1, 2], confidence=0.6)
+    few = GeneratorConfig(n_particles=50, n_shape=6, n_pose=3, max_draws=12)
+    particles = BeliefGenerator(domain, few).generate(evidence, rng)
+    assert 1 <= len(particles) < 50  # fewer than asked, each one tested
+    for state in particles:
+        assert check_particle(domain, state, [False, False, None], few) == []
+    strict = GeneratorConfig(n_particles=50, n_shape=6, n_pose=3, max_draws=12,
+                             min_particles=50)
+    with pytest.raises(BeliefGenerationError, match="of 50 particles passed in 12 draws"):
+        BeliefGenerator(domain, strict).generate(evidence, rng)

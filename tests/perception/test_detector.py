@@ -6,13 +6,19 @@ import numpy as np
 import pytest
 import torch
 
-from pgp_perception.detector.mc_dropout import MCDropoutDetector, PassDetections, match_passes
+from pgp_perception.detector.mc_dropout import (
+    MCDropoutDetector,
+    ObjectDetection,
+    PassDetections,
+    match_passes,
+)
 from pgp_perception.detector.model import (
     DetectorConfig,
     MCDropout,
     build_detector,
     set_mc_sampling,
 )
+from pgp_perception.pipeline import without_duplicates
 
 torch.set_num_threads(1)
 
@@ -97,3 +103,15 @@ def test_one_pass_never_matches_its_own_detections():
     box = [10, 10, 30, 30]
     objects = match_passes([_pass([box, box], [0.9, 0.8], [[1, 0], [0, 1]])], 0.5, 0.5)
     assert len(objects) == 2
+
+
+def test_a_detection_mostly_inside_a_better_one_is_a_duplicate():
+    def detection(x0: int, x1: int, score: float) -> ObjectDetection:
+        mask = np.zeros((20, 40))
+        mask[5:15, x0:x1] = 0.9
+        return ObjectDetection(np.array([x0, 5, x1, 15]), score, np.full(6, 1 / 6), mask, 8)
+
+    whole, fragment, neighbour = detection(0, 20, 0.9), detection(12, 20, 0.6), \
+        detection(21, 35, 0.8)
+    kept = without_duplicates([fragment, neighbour, whole], 0.5, 0.5)
+    assert kept == [whole, neighbour]

@@ -101,3 +101,4 @@ def test_fusion_multiplies_and_renormalises():
     fused = fuse_class_probabilities(np.array([0.5, 0.5, 0.0]), {0: 0.0, 1: -math.log(3)})
     assert fused == pytest.approx([0.75, 0.25, 0.0])
     assert fuse_class_probabilities(np.array([0.2, 0.8]), {}) == pytest.approx([0.2, 0.8])
+
