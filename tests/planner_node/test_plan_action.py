@@ -199,8 +199,17 @@ def test_a_goal_beyond_the_queue_is_refused(client, valid_goal):
     long_goal = copy.deepcopy(valid_goal)
     long_goal.num_simulations = 10_000
     long_goal.deadline = Duration(sec=2)
-    handles = [wait_future(client.send_goal_async(copy.deepcopy(g)), 10.0, "goal response")
-               for g in (long_goal, valid_goal, valid_goal)]
+    # The long goal must be running (its first feedback came) before the others arrive:
+    # accepted but not yet started, it would itself fill the queue.
+    feedback: list = []
+    running = wait_future(client.send_goal_async(long_goal, feedback_callback=feedback.append),
+                          10.0, "goal response")
+    deadline = time.monotonic() + 30.0
+    while not feedback and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert feedback, "the long goal never started"
+    handles = [running] + [wait_future(client.send_goal_async(copy.deepcopy(valid_goal)), 10.0,
+                                       "goal response") for _ in range(2)]
     results = [wait_future(h.get_result_async(), 60.0, "result").result for h in handles]
     codes = [r.error_code for r in results]
     assert codes == [Plan.Result.NONE, Plan.Result.NONE, Plan.Result.QUEUE_FULL], [
