@@ -13,7 +13,6 @@ evidence (left to right in the image), the hidden target last.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -26,7 +25,7 @@ from pgp_belief.visibility import sees_object
 from pgp_perception.classes import CLASSES, TARGET_CLASSES
 from pgp_perception.geometry import CameraModel
 from pgp_planner.domains.fetch.domain import FetchDomain
-from pgp_planner.domains.fetch.sampling import contact_on_top
+from pgp_planner.domains.fetch.sampling import contact_on_top, face_grid_from_centre
 from pgp_planner.domains.fetch.types import FetchState, ObjectPose
 from pgp_world.config import CameraConfig
 from pgp_world.fixtures import SHELF_TOP
@@ -108,21 +107,12 @@ def has_grasp(domain: FetchDomain, index: int, pose: ObjectPose,
     Points nearest the face's centre go first: there the cup fits on most objects."""
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
     top = float(pose.position[2] + pose.size[2] / 2)
-    for fx, fy in _grid_from_centre(config.grasp_grid):
+    for fx, fy in face_grid_from_centre(0.4, config.grasp_grid):
         lx, ly = fx * pose.size[0], fy * pose.size[1]
         xy = pose.position[:2] + np.array([c * lx - s * ly, s * lx + c * ly])
         if contact_on_top(domain.world, index, xy, top, domain.config) is not None:
             return True
     return False
-
-
-@functools.lru_cache(maxsize=8)
-def _grid_from_centre(size: int) -> tuple[tuple[float, float], ...]:
-    """A size x size grid over the central 80% of a face (fractions of its sides), by
-    distance from the centre."""
-    axis = np.linspace(-0.4, 0.4, size)
-    points = [(float(fx), float(fy)) for fx in axis for fy in axis]
-    return tuple(sorted(points, key=lambda f: f[0] ** 2 + f[1] ** 2))
 
 
 class BeliefGenerator:

@@ -200,8 +200,8 @@ class BeliefNode(Node):
         camera = CameraModel.from_world_camera(CameraConfig())
         camera = CameraModel(CameraIntrinsics(self._info.width, self._info.height, k[0], k[4],
                                               k[2], k[5]), camera.position, camera.rotation)
-        stamp = msg.observation.rgb.header.stamp
-        if self._applied is not None and self._applied[0] == _key(msg.observation.rgb.header):
+        stamp, key = msg.observation.rgb.header.stamp, _key(msg.observation.rgb.header)
+        if self._applied is not None and self._applied[0] == key:
             # Clients resend an update until its belief arrives: apply each frame once.
             self.get_logger().info(f"update for frame {stamp.sec}.{stamp.nanosec:09d} "
                                    "already applied; belief sent again")
@@ -212,7 +212,7 @@ class BeliefNode(Node):
             self._particles, self._weights, action, frame, self._evidence,
             self._rng(stamp, 1))
         self._particles, self._weights = result.particles, result.weights
-        self._applied = (_key(msg.observation.rgb.header), result.reinvigorated)
+        self._applied = (key, result.reinvigorated)
         self._publish(stamp, result.reinvigorated)
         self.get_logger().info(
             f"update for frame {stamp.sec}.{stamp.nanosec:09d}: {len(self._particles)} "

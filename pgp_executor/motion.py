@@ -23,6 +23,7 @@ from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.sampling import (
     DOWN,
     contact_on_top,
+    face_grid_from_centre,
     realise_pick,
     realise_place,
     release_tip,
@@ -244,9 +245,7 @@ class MotionPlanner:
                 is not None):
             return action.contact_point, action.contact_normal
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        steps = np.linspace(-self.aim.extent, self.aim.extent, self.aim.grid)
-        for fx, fy in sorted(((fx, fy) for fx in steps for fy in steps),
-                             key=lambda f: f[0] ** 2 + f[1] ** 2):
+        for fx, fy in face_grid_from_centre(self.aim.extent, self.aim.grid):
             lx, ly = fx * pose.size[0], fy * pose.size[1]
             xy = pose.position[:2] + np.array([c * lx - s * ly, s * lx + c * ly])
             contact = contact_on_top(world, index, xy, top, config)

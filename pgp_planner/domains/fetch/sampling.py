@@ -12,6 +12,7 @@ Both assume the World shows the particle (scene.load_state) and leave its arm mo
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -57,6 +58,15 @@ def contact_on_top(world: World, index: int, xy: np.ndarray, top_z: float,
     if np.any(np.abs(positions[:, 2] - positions[0, 2]) > config.face_tolerance):
         return None
     return positions[0], normals[0] / np.linalg.norm(normals[0])
+
+
+@functools.lru_cache(maxsize=16)
+def face_grid_from_centre(extent: float, size: int) -> tuple[tuple[float, float], ...]:
+    """A size x size grid of face points in fractions of the face's sides, within
+    +-extent, nearest the centre first: the cup fits there on most objects."""
+    axis = np.linspace(-extent, extent, size)
+    points = [(float(fx), float(fy)) for fx in axis for fy in axis]
+    return tuple(sorted(points, key=lambda f: f[0] ** 2 + f[1] ** 2))
 
 
 def _nearby_ik(world: World, tip: np.ndarray, orientation: np.ndarray,
