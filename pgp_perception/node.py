@@ -32,6 +32,7 @@ from pgp_ros.seeds import stamp_seed
 from pgp_ros.spin import run_node
 from pgp_world.camera import optical_pose
 from pgp_world.config import CameraConfig
+from pgp_world.records import CameraIntrinsics
 
 _EYE, _QUAT = optical_pose(CameraConfig())
 
@@ -52,6 +53,16 @@ class PerceptionNodeConfig:
     camera_qw: float = float(_QUAT[3])
     seed: int = 0
     """With the image stamp, fixes a frame's MC-dropout masks and pose draws."""
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """A checked colour/depth pair waiting for the worker."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    intrinsics: CameraIntrinsics
+    header: Header
 
 
 def _stamp_key(header: Header) -> int:
@@ -75,7 +86,7 @@ class PerceptionNode(Node):
         self._rgb: dict[int, Image] = {}
         self._depth: dict[int, Image] = {}
         self._info: CameraInfo | None = None
-        self._frame: tuple[Image, Image, CameraInfo] | None = None
+        self._frame: _Frame | None = None
         self.detections_pub = self.create_publisher(DetectionArray, "/perception/detections", 10)
         self.overlay_pub = self.create_publisher(Image, "/perception/overlay", 2)
         self.errors_pub = self.create_publisher(String, "/perception/errors", 10)
@@ -105,11 +116,20 @@ class PerceptionNode(Node):
                 for old in sorted(mine)[:-4]:
                     del mine[old]
                 return
-            if self._info is None:
-                self._reject("no camera_info received yet")
-                return
-            rgb, depth = (msg, partner) if rgb_first else (partner, msg)
-            self._frame = (rgb, depth, self._info)
+            info = self._info
+        if info is None:
+            self._reject("no camera_info received yet")
+            return
+        rgb_msg, depth_msg = (msg, partner) if rgb_first else (partner, msg)
+        # Checked here, not in the worker: a bad frame is answered even when a newer
+        # frame replaces it before the worker is free.
+        try:
+            rgb, depth, intrinsics = frame_arrays(rgb_msg, depth_msg, info)
+        except FrameRejected as err:
+            self._reject(str(err))
+            return
+        with self._lock:
+            self._frame = _Frame(rgb, depth, intrinsics, rgb_msg.header)
         self._wake.set()
 
     def _reject(self, reason: str) -> None:
@@ -124,26 +144,21 @@ class PerceptionNode(Node):
             with self._lock:
                 frame, self._frame = self._frame, None
             if frame is not None:
-                self._process(*frame)
+                self._process(frame)
 
-    def _process(self, rgb_msg: Image, depth_msg: Image, info: CameraInfo) -> None:
-        try:
-            rgb, depth, intrinsics = frame_arrays(rgb_msg, depth_msg, info)
-        except FrameRejected as err:
-            self._reject(str(err))
-            return
-        camera = CameraModel.from_pose(intrinsics, self._position, self._quaternion)
+    def _process(self, frame: _Frame) -> None:
+        camera = CameraModel.from_pose(frame.intrinsics, self._position, self._quaternion)
         # Seeded per frame (node seed + stamp): the same frame gives the same detections
         # and pose samples however many frames came before. Dropout draws from torch's
         # global generator, which only this worker thread uses.
-        torch_seed, numpy_seed = stamp_seed(self.config.seed, rgb_msg.header.stamp).spawn(2)
+        torch_seed, numpy_seed = stamp_seed(self.config.seed, frame.header.stamp).spawn(2)
         torch.manual_seed(int(torch_seed.generate_state(1, np.uint64)[0]))
-        objects = self.perception.perceive(rgb, depth, camera, np.random.default_rng(numpy_seed))
-        header = Header(stamp=rgb_msg.header.stamp, frame_id=self.config.world_frame)
+        objects = self.perception.perceive(frame.rgb, frame.depth, camera,
+                                           np.random.default_rng(numpy_seed))
+        header = Header(stamp=frame.header.stamp, frame_id=self.config.world_frame)
         self.detections_pub.publish(detection_array(objects, header))
-        self.overlay_pub.publish(numpy_to_image(overlay(rgb, objects), "rgb8",
-                                                rgb_msg.header.stamp,
-                                                rgb_msg.header.frame_id))
+        self.overlay_pub.publish(numpy_to_image(overlay(frame.rgb, objects), "rgb8",
+                                                frame.header.stamp, frame.header.frame_id))
 
     def destroy_node(self) -> None:
         self._stop.set()

@@ -85,16 +85,28 @@ def test_bad_frames_are_rejected_and_the_node_keeps_serving(topics, ros_client):
     info_pub = node.create_publisher(CameraInfo, "/camera/camera_info", 10)
     wait_for(lambda: rgb_pub.get_subscription_count() >= 1
              and depth_pub.get_subscription_count() >= 1, 10.0, "perception subscriptions")
-    info_pub.publish(camera_info(320, 240, 126.0, 126.0, 160.0, 119.0, Time(), "camera"))
+    info = camera_info(320, 240, 126.0, 126.0, 160.0, 119.0, Time(), "camera")
     errors = topics["errors"].messages
-    rgb, depth = _frame(ros_client, "bgr8", (240, 320), 900_001)
-    rgb_pub.publish(rgb)
-    depth_pub.publish(depth)
-    wait_for(lambda: any("encoding" in e.data for e in errors), 20.0, "encoding rejection")
-    rgb, depth = _frame(ros_client, "rgb8", (120, 160), 900_002)
-    rgb_pub.publish(rgb)
-    depth_pub.publish(depth)
-    wait_for(lambda: any("sizes differ" in e.data for e in errors), 20.0, "size rejection")
+
+    def send_until_rejected(rgb_encoding: str, depth_shape: tuple[int, int], sec: int,
+                            reason: str) -> None:
+        # The camera topics are best effort, as a camera's are: a frame may be lost, so the
+        # bad frame is sent again (new stamp) until its rejection is heard, as a camera would.
+        for attempt in range(10):
+            info_pub.publish(info)
+            rgb, depth = _frame(ros_client, rgb_encoding, depth_shape, sec + attempt)
+            rgb_pub.publish(rgb)
+            depth_pub.publish(depth)
+            try:
+                wait_for(lambda: any(reason in e.data for e in errors), 2.0, reason)
+                return
+            except AssertionError:
+                continue
+        raise AssertionError(f"no {reason!r} rejection in 10 frames; errors: "
+                             f"{[e.data for e in errors]}")
+
+    send_until_rejected("bgr8", (240, 320), 900_000, "encoding")
+    send_until_rejected("rgb8", (120, 160), 900_100, "sizes differ")
     before = len(topics["detections"].messages)
     wait_for(lambda: len(topics["detections"].messages) > before, 60.0,
              "detections after the bad frames")
