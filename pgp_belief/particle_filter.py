@@ -34,7 +34,7 @@ from pgp_belief.generator import BeliefGenerationError, BeliefGenerator
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.observation import CloudConfig, foreground_cloud
 from pgp_perception.geometry import CameraModel
-from pgp_planner.domains.fetch.observation import chamfer
+from pgp_planner.domains.fetch.observation import role_chamfer
 from pgp_planner.domains.fetch.transition import read_state
 from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
 from pgp_planner.pomcpow.rng import FastRng
@@ -126,7 +126,7 @@ class ParticleFilter:
     def log_likelihood(self, state: FetchState, observed: np.ndarray,
                        grasp_contact: bool) -> tuple[float, float]:
         """(log Z(o | s'), Chamfer distance) for the state the World shows now."""
-        distance = chamfer(observed, self.particle_cloud(), self.config.empty_distance)
+        distance = role_chamfer(observed, self.particle_cloud(), self.config.empty_distance)
         # A failed state cannot go on; a succeeded one (the target released on the goal)
         # is the world the executor hopes for and must not be ruled out.
         if grasp_contact != (state.held >= 0) or state.failed:

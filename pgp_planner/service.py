@@ -50,7 +50,13 @@ class PlannerConfig:
     paper's argmax Q) or "visits" (the most visited child). With the demo's 20
     simulations "visits" fetched 1 of 5 default seeds, as "q" did (README)."""
 
+    prior_fraction: float = 0.0
+    """Share of a guided search's action proposals drawn from the domain's random sampler
+    instead of the policy network (NetworkGuide.prior_fraction)."""
+
     def __post_init__(self) -> None:
+        if not 0.0 <= self.prior_fraction <= 1.0:
+            raise ValueError("prior_fraction must be in [0, 1]")
         if self.check_every < 1 or self.max_simulations < 1:
             raise ValueError("check_every and max_simulations must be >= 1")
         if self.final_selection not in ("q", "visits"):
@@ -103,7 +109,8 @@ class FetchPlanner:
             except (OSError, ValueError, KeyError, RuntimeError) as error:
                 raise ModelUnavailableError(
                     f"cannot load the {method!r} networks from {folder}: {error}") from error
-            self.guides[method] = fetch_guide(self.domain, value, policy)
+            self.guides[method] = fetch_guide(self.domain, value, policy,
+                                              self.config.prior_fraction)
         return self.guides[method]
 
     def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,

@@ -98,8 +98,10 @@ def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:
     return value, policy
 
 
-def fetch_guide(domain: FetchDomain, value: ValueNetwork,
-                policy: PolicyNetwork | None) -> NetworkGuide:
-    """V~ at new leaves and the CVAE as the proposal, realised in domain's world."""
+def fetch_guide(domain: FetchDomain, value: ValueNetwork, policy: PolicyNetwork | None,
+                prior_fraction: float = 0.0) -> NetworkGuide:
+    """V~ at new leaves and the CVAE as the proposal (mixed with the domain's random
+    sampler at prior_fraction), realised in domain's world."""
     return NetworkGuide(value, policy, random_proposal=RandomProposal(domain),
-                        batcher=history_batch, realise=FetchTokenRealiser(domain))
+                        batcher=history_batch, realise=FetchTokenRealiser(domain),
+                        prior_fraction=prior_fraction)

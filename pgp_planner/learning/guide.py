@@ -50,7 +50,11 @@ class NetworkGuide:
                  random_proposal: ActionProposal | None = None,
                  proposals_per_block: int = 4,
                  batcher: Callable[[Sequence[History]], TokenBatch] = vector_batch,
-                 realise: Realise | None = None) -> None:
+                 realise: Realise | None = None, prior_fraction: float = 0.0) -> None:
+        if not 0.0 <= prior_fraction <= 1.0:
+            raise ValueError("prior_fraction must be in [0, 1]")
+        if prior_fraction > 0.0 and random_proposal is None:
+            raise ValueError("prior_fraction > 0 needs a random_proposal")
         self.value = value.eval()
         self.policy = None if policy is None else policy.eval()
         self.random_proposal = random_proposal
@@ -62,6 +66,13 @@ class NetworkGuide:
         """Tokens drawn from the policy so far ..."""
         self.fallbacks = 0
         """... and how many of them realise rejected (the random proposal answered)."""
+        self.prior_fraction = prior_fraction
+        """Share of proposals drawn from the random proposal instead of the policy: a policy
+        trained on little data can put every root child on one action (the fetch demo's
+        policy proposed nearly only PICKs of one box), and the prior keeps the others in
+        reach of the search."""
+        self.prior_proposals = 0
+        """Proposals the prior answered by that choice (not fallbacks)."""
         self.block = proposals_per_block
         self.scale = float(value.config.output_scale)
         self.forward_calls = 0
@@ -95,6 +106,9 @@ class NetworkGuide:
     def propose(self, tree: SearchTree, belief_node: int, state, rng: FastRng):
         """A CVAE sample for belief_node (decoded in blocks from the cached condition)."""
         if self.policy is None:
+            return self.random_proposal.propose(tree, belief_node, state, rng)
+        if self.prior_fraction > 0.0 and rng.random() < self.prior_fraction:
+            self.prior_proposals += 1
             return self.random_proposal.propose(tree, belief_node, state, rng)
         self._use(tree)
         pending = self._pending.setdefault(belief_node, [])

@@ -40,7 +40,18 @@ class POMCPOWOptions:
     children; or "visits", the most visited (ties by Q), robust where the budget is
     small: a child seen once was scored only in the particle it was sampled from."""
 
+    proposal_particle: str = "simulated"
+    """The state a new action is proposed from: "simulated", the particle the simulation
+    carries (the usual POMCPOW); or "independent", another particle drawn from the same
+    belief node. A state-dependent proposal (fetching: PICK contacts on that particle's
+    objects) scores a new action first in the one particle it was made for, where it
+    always works; an independent draw makes that first visit an unbiased sample of
+    Q(b, a), so a blind grasp at a guessed pose does not look like a sure success."""
+
     def __post_init__(self) -> None:
+        if self.proposal_particle not in ("simulated", "independent"):
+            raise ValueError(f"proposal_particle must be 'simulated' or 'independent', got "
+                             f"{self.proposal_particle!r}")
         if self.check_every < 1 or self.wave_size < 1:
             raise ValueError("check_every and wave_size must be >= 1")
         if not 0.0 < self.discount <= 1.0:

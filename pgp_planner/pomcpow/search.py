@@ -100,6 +100,8 @@ class POMCPOW:
         self.options = options or POMCPOWOptions()
         self.proposal = proposal or RandomProposal(domain)
         self.evaluator = evaluator or RolloutEvaluator(domain, self.options.discount)
+        self._roots: list[State] = []
+        self._root_cumulative: list[float] = []
 
     def search(self, belief: ParticleBelief, history: History | None = None, *,
                seed: int | None = None, max_depth: int | None = None,
@@ -127,6 +129,7 @@ class POMCPOW:
         rng = FastRng(opts.seed if seed is None else seed)
         roots, weights = self._live_particles(belief)
         cumulative = list(itertools.accumulate(weights))
+        self._roots, self._root_cumulative = roots, cumulative
         tree = SearchTree(history)
         records: list[SimulationRecord] | None = [] if record else None
         done, next_check, stop_reason = 0, 0, "budget"
@@ -239,6 +242,8 @@ class POMCPOW:
         visits = int(tree.b_visits[h])
         children = tree.b_children[h]
         if len(children) <= opts.k_action * visits ** opts.alpha_action:
+            if opts.proposal_particle == "independent":
+                state = self._belief_particle(tree, h, rng)
             action = self.proposal.propose(tree, h, state, rng)
             if action is not None:
                 tree.add_action(h, action)
@@ -253,6 +258,13 @@ class POMCPOW:
         scores = tree.a_value_sum[children] / child_visits + opts.exploration * np.sqrt(
             math.log(visits) / child_visits)
         return children[int(np.argmax(scores))]
+
+    def _belief_particle(self, tree: SearchTree, h: int, rng: FastRng) -> State:
+        """A particle of belief node h: a root particle by weight at the root, else one of
+        B(h) by its weight."""
+        if h == ROOT:
+            return self._roots[rng.cumulative_index(self._root_cumulative)]
+        return tree.resample(h, rng.random())
 
     def _evaluate(self, tree: SearchTree, wave: list[_Pending], rng: FastRng) -> None:
         """Score every pending leaf of a wave in one evaluator call."""

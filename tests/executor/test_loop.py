@@ -42,8 +42,15 @@ def robot():
     robot.close()
 
 
-def test_execution_plans_are_continuous_and_collision_free(robot):
-    estimate = robot.initial_belief().particles[0]
+@pytest.fixture(scope="module")
+def start_estimate(robot) -> FetchState:
+    """A particle of the belief at the start, made before any test moves the world (the
+    loop's episode leaves the boxes where no target could hide behind them)."""
+    return robot.initial_belief().particles[0]
+
+
+def test_execution_plans_are_continuous_and_collision_free(robot, start_estimate):
+    estimate = start_estimate
     action = robot.planner.domain.sample_action(estimate, FastRng(1))
     assert action is not None and action.kind == PICK
     plan = robot.motion.plan(estimate, action)
@@ -61,8 +68,8 @@ def test_execution_plans_are_continuous_and_collision_free(robot):
     assert plan.suction_on
 
 
-def test_impossible_actions_are_refused_with_their_reason(robot):
-    estimate = robot.initial_belief().particles[0]
+def test_impossible_actions_are_refused_with_their_reason(robot, start_estimate):
+    estimate = start_estimate
     zeros = np.zeros(3)
     far = FetchAction(PICK, 1, np.array([2.0, 0.0, 0.7]), np.array([0, 0, 1.0]), zeros, 0.0,
                       np.zeros(6), np.zeros((0, 6)))
@@ -216,11 +223,11 @@ def test_nudged_places_keep_to_their_side_of_the_goal_border():
     assert distances == sorted(distances)
 
 
-def test_a_place_touching_a_neighbour_in_the_estimate_is_nudged_clear(robot):
+def test_a_place_touching_a_neighbour_in_the_estimate_is_nudged_clear(robot, start_estimate):
     """The planned release overlaps the next box by a few millimetres: the executor
     places it at the nearest clear pose instead of failing the action."""
     domain = robot.motion.domain
-    estimate = robot.initial_belief().particles[0]
+    estimate = start_estimate
     domain.show(estimate)
     pick = sample_pick(domain.world, domain.planner, estimate, FastRng(2), domain.config)
     assert pick is not None
@@ -298,8 +305,9 @@ def test_a_pick_of_a_guessed_object_runs_in_a_particle_the_contact_is_on():
     assert estimate_for(localised, pick, LoopConfig()) is localised.particles[1]
 
 
-def test_a_pick_whose_face_the_estimate_covers_keeps_the_planned_contact(robot):
-    estimate = robot.initial_belief().particles[0]
+def test_a_pick_whose_face_the_estimate_covers_keeps_the_planned_contact(robot,
+                                                                       start_estimate):
+    estimate = start_estimate
     action = robot.planner.domain.sample_pick(estimate, FastRng(2), 1)
     assert action is not None
     # In this estimate another box lies on object 1's top face: no cup position fits.

@@ -1,4 +1,4 @@
-"""The known-class initial belief hides the target; the likelihood tells states apart."""
+"""The simulated initial beliefs hide the target; the likelihood tells states apart."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ import pybullet as p
 import pytest
 
 from pgp_planner.domains.fetch import FetchDomain, FetchState, initial_belief
-from pgp_planner.domains.fetch.observation import chamfer
+from pgp_planner.domains.fetch.observation import chamfer, role_chamfer
+from pgp_planner.domains.fetch.scene import state_from_world
 from pgp_planner.pomcpow.rng import FastRng
+from pgp_world import World
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +55,42 @@ def test_likelihood_prefers_the_explaining_state(domain: FetchDomain, belief,
     assert chamfer(np.zeros((0, 4)), observation.cloud, 0.1) == 0.1
 
 
-def test_unknown_classes_need_the_perception_generator(domain: FetchDomain,
-                                                       true_start: FetchState) -> None:
-    with pytest.raises(ValueError, match="perception"):
-        initial_belief("unknown_classes", true_start.objects[1:], 3,
-                       np.random.default_rng(0), domain=domain)
+def test_unknown_class_beliefs_hide_a_tool_of_any_class() -> None:
+    """Simulated unknown-class episodes: the visible boxes as given, a hidden target of a
+    tool class drawn uniformly (nothing has seen it)."""
+    world = World()
+    world.reset("unknown_classes", 3)
+    start = state_from_world(world)
+    world.close()
+    domain = FetchDomain(scenario="unknown_classes")
+    try:
+        belief = initial_belief("unknown_classes", start.objects[1:], 12,
+                                np.random.default_rng(0), domain=domain)
+        classes = set()
+        for state in belief.particles:
+            target = state.objects[0]
+            assert target.is_target and target.class_name in ("hammer", "drill", "driver")
+            classes.add(target.class_name)
+            domain.show(state)
+            assert not np.any(domain.world.capture(domain.config.camera).segmentation == 0)
+            assert [o.class_name for o in state.objects[1:]] == ["box", "box"]
+        assert len(classes) >= 2
+    finally:
+        domain.close()
+    with pytest.raises(ValueError, match="scenario"):
+        initial_belief("no_such_scenario", start.objects[1:], 3, np.random.default_rng(0))
+
+
+def test_role_chamfer_weighs_a_small_target_like_the_boxes() -> None:
+    """Moving the few target points 6 cm barely changes one mixed Chamfer distance but
+    moves the per-role one by about that much."""
+    rng = np.random.default_rng(0)
+    boxes = np.column_stack([rng.uniform(0.4, 0.6, (190, 3)), np.zeros(190)])
+    target = np.column_stack([rng.uniform(0.6, 0.62, (10, 3)), np.ones(10)])
+    shifted = target + np.array([0.0, 0.06, 0.0, 0.0])
+    seen, guessed = np.vstack([boxes, target]), np.vstack([boxes, shifted])
+    assert chamfer(seen, guessed, 0.1) < 0.005
+    assert 0.04 < role_chamfer(seen, guessed, 0.1) < 0.07
+    assert role_chamfer(seen, seen, 0.1) == 0.0
+    # a target the particle lacks costs the empty distance on its own
+    assert role_chamfer(seen, boxes, 0.1) == pytest.approx(0.1)

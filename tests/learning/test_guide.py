@@ -92,6 +92,28 @@ def test_waves_batch_the_leaves_and_the_cvae_proposes() -> None:
     assert counts[8] * 4 < counts[1]  # up to 8 leaves per forward pass
 
 
+def test_a_prior_fraction_mixes_random_proposals_into_the_policys() -> None:
+    """A policy that proposes one action only; with prior_fraction 0.5 about half of the
+    proposals come from the random sampler, so root children spread out."""
+    table = sided_table(action=(1.5, 0.0))
+    policy = train_policy(table, "igp", quick(80), model_config=tiny_policy(),
+                          progress=False).model
+    value = ValueNetwork(tiny_value()).eval()
+    spreads = {}
+    for fraction in (0.0, 0.5):
+        guide = NetworkGuide(value, policy, random_proposal=RandomProposal(DOMAIN),
+                             prior_fraction=fraction)
+        result = _search(guide, seed=3)
+        actions = np.array([c.action for c in result.root_children])
+        spreads[fraction] = float(np.linalg.norm(actions - [1.5, 0.0], axis=1).max())
+        total = guide.proposed + guide.prior_proposals
+        assert guide.prior_proposals == 0 if fraction == 0 else \
+            0.25 < guide.prior_proposals / total < 0.75
+    assert spreads[0.5] > spreads[0.0]
+    with pytest.raises(ValueError, match="random_proposal"):
+        NetworkGuide(value, policy, prior_fraction=0.5)
+
+
 @pytest.mark.slow
 def test_waves_leave_the_root_value_unchanged_in_expectation() -> None:
     """Over many seeded searches the root value with wave_size 8 matches wave_size 1

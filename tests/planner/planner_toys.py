@@ -175,3 +175,38 @@ class ConstantEvaluator:
                 len(history) == len(tree.root_history) + depth
                 and history.observations[-1] is tree.b_observation[leaf.belief_node])
         return LeafEvaluation(np.full(len(leaves), self.value))
+
+
+class GuessTheParticle:
+    """One step from a state k in 0..n-1: the action 'grab k' pays 1 only in state k.
+
+    Its sampler proposes grabbing the state it is shown, as the fetching PICK sampler
+    grasps the particle's own object: each action works in the particle it came from."""
+
+    def belief_states(self, belief: ParticleBelief) -> list[object]:
+        return [int(s) for s in belief.particles]
+
+    def step(self, state, action, rng):
+        paid = int(action == state)
+        return ("end", paid), "o", float(paid), True
+
+    def reward(self, state, action, next_state) -> float:
+        return float(next_state[1])
+
+    def is_terminal(self, state) -> bool:
+        return isinstance(state, tuple)
+
+    def is_success(self, state) -> bool:
+        return state[1] == 1
+
+    def observation_likelihood(self, observation, state, action, next_state) -> float:
+        return 1.0
+
+    def observation_key(self, observation) -> Hashable:
+        return observation
+
+    def sample_action(self, state, rng):
+        return state
+
+    def rollout_action(self, state, rng):
+        return state

@@ -20,7 +20,12 @@ from pgp_planner.pomcpow import (
     POMCPOWOptions,
     SearchStoppedError,
 )
-from tests.planner.planner_toys import BernoulliBandit, ConstantEvaluator, EnumeratingProposal
+from tests.planner.planner_toys import (
+    BernoulliBandit,
+    ConstantEvaluator,
+    EnumeratingProposal,
+    GuessTheParticle,
+)
 
 
 def _far_goal_room() -> LightDark:
@@ -236,3 +241,26 @@ def test_final_selection_returns_the_best_or_the_most_visited_root_child(selecti
 def test_unknown_final_selection_is_rejected():
     with pytest.raises(ValueError, match="final_selection"):
         POMCPOWOptions(final_selection="robust")
+
+
+@pytest.mark.parametrize("proposal_particle", ["simulated", "independent"])
+def test_an_independent_proposal_particle_removes_the_first_visit_bias(proposal_particle):
+    """'Grab the particle you were made from' pays 1/n in a belief of n equal particles.
+    Proposed from the simulated particle, every new action's first visit pays; proposed
+    from an independent draw, the root's mean return is near 1/n."""
+    n = 10
+    options = POMCPOWOptions(num_simulations=400, k_action=1.0, alpha_action=0.5,
+                             max_depth=1, proposal_particle=proposal_particle)
+    result = POMCPOW(GuessTheParticle(), options).search(ParticleBelief(list(range(n))),
+                                                         seed=2)
+    visits = sum(c.visits for c in result.root_children)
+    mean = sum(c.q * c.visits for c in result.root_children) / visits
+    if proposal_particle == "simulated":
+        assert mean > 2.0 / n  # 0.25-0.31 over seeds 0-4
+    else:
+        assert mean < 1.6 / n  # 0.07-0.14 over seeds 0-4
+
+
+def test_unknown_proposal_particle_is_rejected():
+    with pytest.raises(ValueError, match="proposal_particle"):
+        POMCPOWOptions(proposal_particle="any")

@@ -1,12 +1,13 @@
-"""The known-class initial belief and the particle filter of the fetching domain.
+"""The simulation-side initial belief and the particle filter of the fetching domain.
 
 Initial belief: the observed (visible) objects are kept where perception put them, with a
-little pose noise per particle, and the hidden target is drawn where the scenes put
-targets, (0.6, 0) +- (0.1, 0.15) with yaw +-1.57, rejected unless it is 1 cm clear of the
-others and the walls and the 64x64 camera sees none of it: the target spread over every
-pose where it would be hidden. The filter propagates each particle with the executed
-action and weights it by Z(o | s') in log space, so a surprising image keeps the best
-explaining particles instead of emptying the belief.
+little pose noise per particle, and the hidden target (known classes: the target box;
+unknown classes: a tool of a class drawn uniformly, as nothing has seen it) is drawn where
+the scenes put targets, (0.6, 0) +- (0.1, 0.15) with yaw +-1.57, rejected unless it is 1
+cm clear of the others and the walls and the 64x64 camera sees none of it: the target
+spread over every pose where it would be hidden. The filter propagates each particle with
+the executed action and weights it by Z(o | s') in log space, so a surprising image keeps
+the best explaining particles instead of emptying the belief.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pgp_planner.episode import BeliefUpdate
 from pgp_planner.pomcpow.domain import ParticleBelief
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.fixtures import SHELF_TOP
-from pgp_world.objects import TARGET_BOX
+from pgp_world.objects import TARGET_BOX, UNKNOWN_TARGETS
 from pgp_world.scene_generation import TARGET_REGION
 from pgp_world.world import REST_POSITIONS
 
@@ -41,13 +42,15 @@ def _noisy(pose: ObjectPose, rng: np.random.Generator, noise: tuple[float, float
                       pose.yaw + float(rng.normal(0.0, noise[1])), pose.size)
 
 
-def _random_target(rng: np.random.Generator) -> ObjectPose:
+def _random_target(rng: np.random.Generator, scenario: str) -> ObjectPose:
     region = TARGET_REGION
     xy = np.asarray(region.center) + rng.uniform(-1.0, 1.0, 2) * region.half_extent
-    size = np.array(TARGET_BOX.size)
+    target = (TARGET_BOX if scenario == "known_classes"
+              else UNKNOWN_TARGETS[int(rng.integers(len(UNKNOWN_TARGETS)))])
+    size = np.array(target.size)
     position = np.array([xy[0], xy[1], SHELF_TOP + size[2] / 2])
     yaw = float(rng.uniform(-region.yaw_half_range, region.yaw_half_range))
-    return ObjectPose(TARGET_BOX.name, True, position, yaw, size)
+    return ObjectPose(target.name, True, position, yaw, size)
 
 
 def _target_clear(domain: FetchDomain, clearance: float) -> bool:
@@ -70,13 +73,13 @@ def initial_belief(scenario: str, observed: Sequence[ObjectPose], n_particles: i
                    domain: FetchDomain | None = None) -> ParticleBelief:
     """n_particles states: the observed non-targets (noisy) and a hidden target.
 
-    observed are the visible objects' poses (perception's estimate); the target is
-    object 0 of every particle. joints default to the rest pose. Particles carry their
+    observed are the visible objects' poses and classes (a stand-in for perception, for
+    simulated episodes; the robot's belief comes from pgp_belief's generator); the target
+    is object 0 of every particle. joints default to the rest pose. Particles carry their
     rendered clouds.
     """
-    if scenario != "known_classes":
-        raise ValueError(f"initial_belief builds known-class beliefs, not {scenario!r}; "
-                         "unknown classes need the perception-driven belief generator")
+    if scenario not in ("known_classes", "unknown_classes"):
+        raise ValueError(f"unknown scenario {scenario!r}")
     owned = domain is None
     domain = domain or FetchDomain(scenario=scenario)
     config = domain.config
@@ -87,7 +90,7 @@ def initial_belief(scenario: str, observed: Sequence[ObjectPose], n_particles: i
         for _ in range(n_particles):
             for _ in range(config.belief_tries):
                 others = tuple(_noisy(o, rng, config.visible_pose_noise) for o in observed)
-                state = FetchState((_random_target(rng), *others), -1, joints)
+                state = FetchState((_random_target(rng, scenario), *others), -1, joints)
                 domain.show(state)
                 if not _target_clear(domain, clearance):
                     continue

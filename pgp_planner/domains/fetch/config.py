@@ -86,6 +86,8 @@ class FetchConfig:
     k_observation: float = 3.0
     alpha_observation: float = 0.15
     exploration: float = 100.0
+    proposal_particle: str = "independent"
+    """POMCPOWOptions.proposal_particle of the searches."""
 
     def search_options(self, num_simulations: int = 100, seed: int = 0,
                        **overrides: object) -> POMCPOWOptions:
@@ -93,6 +95,7 @@ class FetchConfig:
         values = dict(num_simulations=num_simulations, k_action=self.k_action,
                       alpha_action=self.alpha_action, k_observation=self.k_observation,
                       alpha_observation=self.alpha_observation, exploration=self.exploration,
-                      max_depth=self.horizon, discount=1.0, seed=seed)
+                      max_depth=self.horizon, discount=1.0, seed=seed,
+                      proposal_particle=self.proposal_particle)
         values.update(overrides)
         return POMCPOWOptions(**values)  # type: ignore[arg-type]

@@ -2,10 +2,13 @@
 
 Z(o | s') is a Gaussian on the Chamfer distance between the object point clouds of o and
 of s' rendered (appendix D), times a 0/1 agreement of the grasp bit. Clouds carry a
-fourth coordinate, the target label (red pixels) scaled by label_scale, so a target point
-only matches target points: a particle that hides the target where the image shows it
-is far from the observation even when the boxes line up. Clouds are strided down to
-cloud_points, which keeps one likelihood at a few tens of microseconds.
+fourth coordinate, the target label (red pixels); the distance is role_chamfer: the
+Chamfer distances of the target points and of the other points, each among their own,
+combined as a root sum of squares (so Z is the product of one Gaussian per role). A
+small target then counts as much as the boxes beside it: in one mixed cloud its few
+points moved the mean so little that particles with the target 6 cm off the one seen
+scored as well as the right ones. Clouds are strided down to cloud_points, which keeps
+one likelihood at a few tens of microseconds.
 """
 
 from __future__ import annotations
@@ -56,11 +59,20 @@ def chamfer(a: np.ndarray, b: np.ndarray, empty_distance: float) -> float:
     return 0.5 * float(d.min(axis=1).mean() + d.min(axis=0).mean())
 
 
+def role_chamfer(a: np.ndarray, b: np.ndarray, empty_distance: float) -> float:
+    """Root sum of squares of the Chamfer distances of the target-labelled points
+    (fourth coordinate > 0) and of the rest, each pair of subsets on its own."""
+    target_a, target_b = a[:, 3] > 0, b[:, 3] > 0
+    target = chamfer(a[target_a, :3], b[target_b, :3], empty_distance)
+    others = chamfer(a[~target_a, :3], b[~target_b, :3], empty_distance)
+    return math.hypot(target, others)
+
+
 def log_likelihood(observation: FetchObservation, state: FetchState,
                    config: FetchConfig) -> float:
     """log Z(o | s'); -inf when the grasp bit disagrees. state.cloud must be rendered."""
     if observation.grasp_contact != (state.held >= 0):
         return -math.inf
     assert state.cloud is not None, "the state's cloud is rendered when the state is made"
-    distance = chamfer(observation.cloud, state.cloud, config.empty_distance)
+    distance = role_chamfer(observation.cloud, state.cloud, config.empty_distance)
     return -(distance * distance) / (2.0 * config.chamfer_sigma ** 2)

@@ -130,26 +130,35 @@ def load_held(world: World, state: FetchState) -> None:
 
 def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
                 config: FetchConfig, index: int | None = None) -> FetchAction | None:
-    """A PICK (of object `index`, default any) passing every test, or None after
-    config.pick_tries draws."""
+    """A PICK (of object `index`, default any) passing every test, or None.
+
+    The object is drawn first, uniformly among those not held, then up to
+    config.pick_tries contacts on it; an object where none passes hands the draw on to
+    the others in random order. (Drawing the object anew for every contact made a tool,
+    whose top faces fill a few percent of its bounding box, almost never proposed beside
+    boxes whose whole top takes the cup.)"""
     candidates = [i for i in range(len(state.objects)) if i != state.held]
     candidates = candidates if index is None else [index]
-    for _ in range(config.pick_tries):
-        index = candidates[rng.index(len(candidates))]
+    for k in range(len(candidates) - 1, 0, -1):  # Fisher-Yates with the search's stream
+        j = rng.index(k + 1)
+        candidates[k], candidates[j] = candidates[j], candidates[k]
+    for index in candidates:
         pose = state.objects[index]
-        local = np.array([_uniform(rng, -0.5, 0.5) * pose.size[0],
-                          _uniform(rng, -0.5, 0.5) * pose.size[1]])
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        xy = pose.position[:2] + np.array([c * local[0] - s * local[1],
-                                           s * local[0] + c * local[1]])
         top_z = float(pose.position[2] + pose.size[2] / 2)
-        contact = contact_on_top(world, index, xy, top_z, config)
-        if contact is None:
-            continue
-        point, normal = contact
-        action = realise_pick(world, planner, state, index, point, normal, config, _seed(rng))
-        if action is not None:
-            return action
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        for _ in range(config.pick_tries):
+            local = np.array([_uniform(rng, -0.5, 0.5) * pose.size[0],
+                              _uniform(rng, -0.5, 0.5) * pose.size[1]])
+            xy = pose.position[:2] + np.array([c * local[0] - s * local[1],
+                                               s * local[0] + c * local[1]])
+            contact = contact_on_top(world, index, xy, top_z, config)
+            if contact is None:
+                continue
+            point, normal = contact
+            action = realise_pick(world, planner, state, index, point, normal, config,
+                                  _seed(rng))
+            if action is not None:
+                return action
     return None
 
 

@@ -3,7 +3,7 @@
 Actions are stored as 8-D tokens and observations as flat RGB-D + grasp-bit vectors
 (see types.py), which tree_arrays reads through numpy's __array__ protocol. Definition:
 N trees are the first N planning calls, in (episode seed, step) order, of unguided
-known-class episodes with seeds seed, seed + 1, ..., as pgp_planner.tree_data.collect
+episodes of the manifest's scenario with seeds seed, seed + 1, ..., as pgp_planner.tree_data.collect
 defines them for light-dark; each episode depends only on its seed.
 """
 
@@ -15,6 +15,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.episode import run_fetch_episode
@@ -28,45 +29,49 @@ DEFINITION = " ".join(__doc__.split("Definition:")[1].split())
 
 
 def fetch_episode_trees(seed: int, options: POMCPOWOptions, n_particles: int,
-                        config: FetchConfig) -> list[dict[str, np.ndarray]]:
+                        config: FetchConfig, scenario: str = "known_classes"
+                        ) -> list[dict[str, np.ndarray]]:
     """Every tree of one unguided episode, as export arrays, in step order."""
     trees: list[dict[str, np.ndarray]] = []
 
     def keep(step: int, history: History, result: SearchResult) -> None:
         trees.append(tree_arrays(history, result, seed))
 
-    run_fetch_episode(seed, options, n_particles=n_particles, config=config, record=True,
-                      on_search=keep)
+    run_fetch_episode(seed, options, n_particles=n_particles, scenario=scenario,
+                      config=config, record=True, on_search=keep)
     return trees
 
 
 def collect_fetch_trees(out_dir: Path, num_trees: int, options: POMCPOWOptions, *,
                         seed: int = 0, n_particles: int = 20, workers: int = 1,
-                        config: FetchConfig | None = None) -> Manifest:
+                        config: FetchConfig | None = None,
+                        scenario: str = "known_classes", progress: bool = False) -> Manifest:
     """Write num_trees tree files and manifest.json into out_dir; return the manifest."""
     if num_trees <= 0:
         raise ValueError("num_trees must be positive")
     config = config or FetchConfig()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    manifest = Manifest(domain={"name": "fetch_known_classes", "config": asdict(config),
+    manifest = Manifest(domain={"name": f"fetch_{scenario}", "config": asdict(config),
                                 "n_particles": n_particles},
                         options=asdict(options), seed=seed, definition=DEFINITION,
                         code_version=code_version())
     run = partial(fetch_episode_trees, options=options, n_particles=n_particles,
-                  config=config)
+                  config=config, scenario=scenario)
     seeds = range(seed, seed + num_trees)
+    bar = tqdm(total=num_trees, desc=f"trees ({scenario})", unit="tree", disable=not progress)
     if workers <= 1:
         episodes = map(run, seeds)
-        _write(episodes, out_dir, manifest, num_trees)
+        _write(episodes, out_dir, manifest, num_trees, bar)
     else:
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            _write(pool.imap(run, seeds), out_dir, manifest, num_trees)
+            _write(pool.imap(run, seeds), out_dir, manifest, num_trees, bar)
+    bar.close()
     manifest.write(out_dir)
     return manifest
 
 
-def _write(episodes, out_dir: Path, manifest: Manifest, num_trees: int) -> None:
+def _write(episodes, out_dir: Path, manifest: Manifest, num_trees: int, bar: tqdm) -> None:
     for trees in episodes:
         for arrays in trees[:num_trees - len(manifest.files)]:
             name = f"tree_{len(manifest.files):06d}.npz"
@@ -75,5 +80,6 @@ def _write(episodes, out_dir: Path, manifest: Manifest, num_trees: int) -> None:
                 name, int(arrays["episode_seed"]), int(arrays["step"]),
                 len(arrays["success"]), int(arrays["success"].sum()),
                 len(arrays["actions"])))
+            bar.update(1)
         if len(manifest.files) >= num_trees:
             return

@@ -1,0 +1,38 @@
+"""Collect N fetching search trees from unguided episodes (pgp_planner.domains.fetch.tree_data).
+
+    python -m pgp_planner.cli.collect_fetch_trees --scenario unknown_classes --trees 160 \
+        --simulations 24 --particles 10 --workers 2 --out runs/fetch/trees_unknown_160
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.tree_data import DEFINITION, collect_fetch_trees
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse, collect, print the manifest counts."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], epilog=DEFINITION)
+    parser.add_argument("--scenario", choices=("known_classes", "unknown_classes"),
+                        default="known_classes")
+    parser.add_argument("--trees", type=int, required=True, help="number of search trees")
+    parser.add_argument("--simulations", type=int, default=16, help="per planning call")
+    parser.add_argument("--particles", type=int, default=10, help="belief particles")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    options = FetchConfig().search_options(num_simulations=args.simulations)
+    manifest = collect_fetch_trees(args.out, args.trees, options, seed=args.seed,
+                                   n_particles=args.particles, workers=args.workers,
+                                   scenario=args.scenario, progress=not args.quiet)
+    print(json.dumps({"out": str(args.out), **manifest.counts}))
+
+
+if __name__ == "__main__":
+    main()
