@@ -165,10 +165,15 @@ class ParticleFilter:
                 fresh = self._fresh(evidence, moved, logs_arr, frame, fresh_count, rng)
             except BeliefGenerationError:
                 fresh = []
-            if fresh and not lost and len(fresh[0].objects) != len(states[0].objects):
-                fresh = []
-            if fresh:
+            if fresh and lost:
+                # Every kept particle is wrong: only fresh ones, repeated up to n when the
+                # generator returned a short belief (mixing in kept ones could also mix
+                # object counts, which a belief cannot hold).
+                states = [fresh[i % len(fresh)] for i in range(n)]
+            elif fresh and len(fresh[0].objects) == len(states[0].objects):
                 states = states[: n - len(fresh)] + fresh
+            else:
+                fresh = []
             deprived = bool(fresh)
         if not states:
             raise BeliefGenerationError("no particle agrees with the observation and "

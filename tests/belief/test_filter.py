@@ -3,6 +3,7 @@ resampling, and reinvigoration from perception when the particles are deprived."
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -193,3 +194,28 @@ def test_fresh_particles_while_the_cup_holds_the_target_hide_no_second_one(setti
         assert len(state.objects) == len(holding[0].objects)
         assert [o.is_target for o in state.objects].count(True) == 1
         assert state.objects[state.held].is_target
+
+
+def test_a_short_fresh_belief_with_another_object_count_replaces_every_particle(setting):
+    """All particles lost, and perception now counts one box (2 objects with the hidden
+    target, the kept particles have 3) and the generator finds fewer particles than asked
+    (max_draws cut short): the update keeps the fresh ones alone, repeated, never a mix of object
+    counts (a mix made the demo's executor stop with an unusable belief)."""
+    filt, particles, _, _, _, real = setting
+    short = ParticleFilter(BeliefGenerator(filt.generator.domain, dataclasses.replace(
+        filt.generator.config, max_draws=1000)), filt.camera, filt.config)
+    moved_world, moved = scene(11)  # boxes moved aside: an image no particle explains
+    for i, y in ((1, 0.3), (2, -0.3)):
+        o = moved.objects[i]
+        moved_world.set_object_pose(i, np.array([0.5, y, o.position[2]]), o.orientation)
+    image = moved_world.capture(CAMERA)
+    moved_world.close()
+    start_world, truth = scene(4)
+    start_world.close()
+    one_box = evidence_of(truth, np.random.default_rng(5), [1])
+    result = short.update(particles, np.full(len(particles), 1 / len(particles)),
+                          _idle(real), ObservedFrame(image.rgb, image.depth, False),
+                          one_box, np.random.default_rng(2))
+    assert result.reinvigorated and len(result.particles) == len(particles)
+    assert {len(s.objects) for s in result.particles} == {2}
+    assert len({id(s) for s in result.particles}) < len(particles)  # short, repeated
