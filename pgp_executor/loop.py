@@ -86,7 +86,9 @@ class LoopConfig:
     max_steps: int = 8
     """The horizon: actions executed at most."""
     max_failed_attempts: int = 3
-    """Consecutive plan or motion failures (each followed by a replan) before giving up."""
+    """Consecutive failures that ran nothing (no plan, no IK or motion in the estimate),
+    each followed by a replan, before giving up. An action that ran is a step, even a
+    PICK that found nothing to grasp."""
     success_probability: float = 0.5
     """Belief mass on 'a target rests in the goal region' that counts as success."""
     goal_half_extent: float = 0.1
@@ -251,7 +253,10 @@ class FetchLoop:
                 if failures > cfg.max_failed_attempts:
                     return self._end(result, Outcome.TASK_FAILED, f"execution: {act.error}")
                 continue
-            failures = 0 if act.success else failures + 1
+            # The action ran: a step of the horizon, whatever its outcome. A PICK that
+            # found nothing under the cup is news for the belief (the grasp bit), not a
+            # fault to give up on: counting such misses ended episodes with steps left.
+            failures = 0
             self.on_state(State.OBSERVE)
             observation = robot.observe()
             self.on_state(State.BELIEVE)
@@ -268,8 +273,6 @@ class FetchLoop:
             if plan.action.kind == PLACE and act.success and p_goal >= cfg.success_probability:
                 return self._end(result, Outcome.SUCCESS,
                                  f"target in the goal region with belief {p_goal:.2f}")
-            if failures > cfg.max_failed_attempts:
-                return self._end(result, Outcome.TASK_FAILED, f"execution: {act.error}")
         return self._end(result, Outcome.HORIZON_REACHED, f"{cfg.max_steps} actions taken")
 
     def _end(self, result: EpisodeResult, outcome: Outcome, message: str) -> EpisodeResult:

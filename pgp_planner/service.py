@@ -130,8 +130,8 @@ class FetchPlanner:
         if request.method != "unguided":
             guide = self.guide(request.method)
             hooks = {"proposal": guide, "evaluator": guide}
-            options = replace(options, exploration=hparams.FETCH_EXPLORATION[
-                self.config.scenario][request.method])
+        options = replace(options, exploration=hparams.FETCH_EXPLORATION[
+            self.config.scenario][request.method])
         return POMCPOW(self.domain, options, **hooks).search(
             request.belief, request.history, should_stop=should_stop, deadline=deadline,
             on_progress=report)

@@ -34,6 +34,8 @@ def main(argv: list[str] | None = None) -> None:
     """Parse, run the episodes one after another, print (and save) the summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", choices=("unguided", *hparams.METHODS), required=True)
+    parser.add_argument("--scenario", choices=("known_classes", "unknown_classes"),
+                        default="known_classes")
     parser.add_argument("--model", type=Path, help="checkpoint folder (guided methods)")
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--seed", type=int, default=1000,
@@ -48,7 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     import torch
     torch.set_num_threads(args.threads)
     config = FetchConfig()
-    exploration = hparams.FETCH_EXPLORATION["known_classes"][args.method]
+    exploration = hparams.FETCH_EXPLORATION[args.scenario][args.method]
     options = config.search_options(num_simulations=args.simulations, exploration=exploration)
     networks = None if args.method == "unguided" else load_fetch_networks(args.model)
     guides: list[NetworkGuide] = []
@@ -61,7 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     for seed in tqdm(range(args.seed, args.seed + args.episodes), unit="episode"):
         try:
             episode = run_fetch_episode(seed, options, n_particles=args.particles,
-                                        config=config,
+                                        scenario=args.scenario, config=config,
                                         guidance=None if networks is None else guidance)
         except NoFeasibleActionError:  # the sampler found no action at a root: a failure
             rows.append({"seed": seed, "success": False, "failed": True, "steps": None,
@@ -74,7 +76,7 @@ def main(argv: list[str] | None = None) -> None:
     successes = [r for r in rows if r["success"]]
     proposed = sum(g.proposed for g in guides)
     summary = {
-        "method": args.method, "scenario": "known_classes",
+        "method": args.method, "scenario": args.scenario,
         "model": None if args.model is None else str(args.model),
         "episodes": args.episodes, "first_seed": args.seed,
         "simulations": args.simulations, "particles": args.particles,

@@ -180,6 +180,26 @@ def test_releasing_the_held_target_in_the_goal_is_a_success_the_filter_cannot_fo
     assert all(s.target_in_goal_probability == 0.0 for s in result.steps)
 
 
+class BlindGrasps(ForgetfulBelief):
+    """Every plan is a PICK of the hidden drill that runs and finds nothing to grasp."""
+
+    def plan(self, belief, history) -> PlanOutcome:
+        return PlanOutcome(FetchAction(PICK, 0, np.array([0.65, 0.0, 0.76]),
+                                       np.array([0.0, 0.0, 1.0]), np.zeros(3), 0.0,
+                                       np.zeros(6), np.zeros((1, 6))))
+
+    def act(self, action, estimate) -> ActOutcome:
+        return ActOutcome(False, False, "no grasp: no contact", moved=True)
+
+
+def test_grasps_that_find_nothing_are_steps_not_faults():
+    """A PICK that ran and touched nothing is an observation (grasp bit 0) for the belief:
+    the episode goes on to its horizon instead of giving up after a few misses."""
+    result = FetchLoop(LoopConfig(max_steps=6, max_failed_attempts=2)).run(BlindGrasps(-1))
+    assert result.outcome is Outcome.HORIZON_REACHED, result.message
+    assert len(result.steps) == 6 and not any(s.act.success for s in result.steps)
+
+
 def test_the_belief_hears_of_the_grasp_the_guarded_descent_really_made():
     """The estimate puts box 1 1 cm too high: the cup probes down to the real top face,
     and the action handed to the filter has the cup where it really touched."""

@@ -54,7 +54,7 @@ class FetchConfig:
     """Release height (m) of the held object's bottom above the surface."""
     pick_tries: int = 40
     """Rejection-sampling draws per PICK before the sampler gives up."""
-    place_tries: int = 20
+    place_tries: int = 60
     place_cabinet_probability: float = 0.8
     place_cabinet_center: tuple[float, float] = (0.55, 0.0)
     place_cabinet_half_extent: tuple[float, float] = (0.15, 0.25)
