@@ -31,6 +31,8 @@ nodes:
   - name: pgp_perception
     module: pgp_perception.node
     env: {OMP_NUM_THREADS: "1"}
+    parameters:
+      max_rate_hz: 1.0
   - name: pgp_belief
     module: pgp_belief.node
     env: {OMP_NUM_THREADS: "1"}
@@ -38,12 +40,12 @@ nodes:
     module: pgp_planner.node
     parameters:
       scenario: unknown_classes
-      model_pgp: models/fetch/pgp_known
+      model_pgp: models/fetch/pgp_unknown
   - name: pgp_executor
     module: pgp_executor.node
     parameters:
       scenario: unknown_classes
-      num_simulations: 20
+      num_simulations: 60
 
 record:
   enable: true

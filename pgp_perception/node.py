@@ -13,6 +13,7 @@ works are dropped, never queued). Publishes /perception/detections and
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +54,10 @@ class PerceptionNodeConfig:
     camera_qw: float = float(_QUAT[3])
     seed: int = 0
     """With the image stamp, fixes a frame's MC-dropout masks and pose draws."""
+    max_rate_hz: float = 0.0
+    """Frames processed per second at most (0: as fast as they come). Perception takes a
+    core while it runs; on a small machine a cap leaves the planner its share (the demo
+    uses 1 Hz: the executor waits for the detections of a frame taken after its action)."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,8 @@ class PerceptionNode(Node):
         self._quaternion = np.array([c.camera_qx, c.camera_qy, c.camera_qz, c.camera_qw])
         if not np.all(np.isfinite(self._quaternion)) or np.linalg.norm(self._quaternion) < 0.5:
             raise ValueError("camera_q* must be a (near) unit quaternion")
+        if not c.max_rate_hz >= 0.0:
+            raise ValueError("max_rate_hz must be >= 0 (0: no cap)")
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -137,6 +144,7 @@ class PerceptionNode(Node):
         self.errors_pub.publish(String(data=reason))
 
     def _work(self) -> None:
+        period = 1.0 / self.config.max_rate_hz if self.config.max_rate_hz > 0 else 0.0
         while not self._stop.is_set():
             if not self._wake.wait(0.1):
                 continue
@@ -144,7 +152,10 @@ class PerceptionNode(Node):
             with self._lock:
                 frame, self._frame = self._frame, None
             if frame is not None:
+                started = time.monotonic()
                 self._process(frame)
+                # The newest frame that arrives meanwhile waits; older ones are dropped.
+                self._stop.wait(max(0.0, period - (time.monotonic() - started)))
 
     def _process(self, frame: _Frame) -> None:
         camera = CameraModel.from_pose(frame.intrinsics, self._position, self._quaternion)

@@ -40,7 +40,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--scenario", default="unknown_classes", choices=SCENARIOS)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--method", default="pgp", choices=METHODS)
-    parser.add_argument("--simulations", type=int, default=20, help="per planning call")
+    parser.add_argument("--simulations", type=int, default=60, help="per planning call")
     parser.add_argument("--max-steps", type=int, default=8)
     parser.add_argument("--timeout", type=float, default=600.0, help="episode wall time, s")
     parser.add_argument("--output", type=Path, default=REPO / "output" / "demo")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -31,7 +32,8 @@ def graph(domain, tmp_path_factory) -> Iterator[tuple[NodeProcess, NodeProcess]]
                       {"scenario": "unknown_classes", "seed": 3, "camera_rate_hz": 2.0},
                       domain.domain_id, work)
     perception = NodeProcess("pgp_perception.node", "pgp_perception",
-                             {"mc_samples": 4, "poses_per_class": 4}, domain.domain_id, work)
+                             {"mc_samples": 4, "poses_per_class": 4, "max_rate_hz": 1.0},
+                             domain.domain_id, work)
     yield sim, perception
     assert perception.stop() == 0, perception.log()
     assert sim.stop() == 0, sim.log()
@@ -69,6 +71,19 @@ def test_detections_carry_distributions_and_world_poses(topics):
             assert 0.6 < pose.position.z < 0.8
     overlay = topics["overlay"].messages[0]
     assert overlay.encoding == "rgb8" and (overlay.height, overlay.width) == (240, 320)
+
+
+def test_the_rate_cap_spaces_processed_frames(ros_client, topics):
+    """max_rate_hz 1 with the camera at 2 Hz: detections arrive a second or more apart
+    (wall time: the node's pacing; load can only widen the gaps), the frames between
+    them are dropped."""
+    arrivals: list[float] = []
+    sub = ros_client.node.create_subscription(
+        DetectionArray, "/perception/detections", lambda _: arrivals.append(time.monotonic()),
+        10)
+    wait_for(lambda: len(arrivals) >= 4, 30.0, "four detection messages")
+    ros_client.node.destroy_subscription(sub)
+    assert min(np.diff(arrivals[:4])) >= 0.9, np.diff(arrivals[:4])
 
 
 def _frame(client: RosClient, rgb_encoding: str, depth_shape: tuple[int, int], sec: int):
