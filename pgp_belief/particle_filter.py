@@ -72,6 +72,10 @@ class FilterConfig:
     min_ess_fraction: float = 0.1
     deprivation_distance: float = 0.03
     reinvigorate_fraction: float = 0.25
+    held_detection_radius: float = 0.05
+    """A detection whose pose samples' median lies this close (m, in xy) to the object on
+    the cup is that object, hanging in view: fresh particles carry it, so the generator
+    must not also stand it on the shelf below (a phantom there left no PLACE free)."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +85,18 @@ class FilterResult:
     reinvigorated: bool
     log_likelihoods: np.ndarray
     """Of the propagated particles, before resampling."""
+
+
+def _without_held(evidence: Sequence[ObjectEvidence], held_position: np.ndarray,
+                  radius: float) -> list[ObjectEvidence]:
+    """The detections that are not the held object (see held_detection_radius)."""
+    kept = []
+    for e in evidence:
+        xy = np.median(np.array([p.position[:2] for p in e.poses]), axis=0) if e.poses \
+            else None
+        if xy is None or np.linalg.norm(xy - held_position[:2]) > radius:
+            kept.append(e)
+    return kept
 
 
 def systematic_resample(weights: np.ndarray, count: int, rng: np.random.Generator
@@ -193,6 +209,9 @@ class ParticleFilter:
         best = moved[max(agree, key=lambda i: logs[i])] if agree else moved[0]
         carried = [i for i, o in enumerate(best.objects)
                    if i == best.held or self._on_goal(o.position)] if agree else []
+        if agree and best.held >= 0:
+            evidence = _without_held(evidence, best.objects[best.held].position,
+                                     self.config.held_detection_radius)
         generator = self.generator
         if any(best.objects[i].is_target for i in carried):
             generator = BeliefGenerator(self.domain, dataclasses.replace(

@@ -196,11 +196,36 @@ def test_fresh_particles_while_the_cup_holds_the_target_hide_no_second_one(setti
         assert state.objects[state.held].is_target
 
 
+def test_a_held_box_hanging_in_view_is_not_also_stood_on_the_shelf(setting):
+    """Seed 4's demo: after a box was picked, perception still detected it (lifted above
+    its old place); fresh particles carried it on the cup and stood a phantom copy on the
+    shelf below it, so no PLACE was free and the planner had no action."""
+    filt, particles, evidence, _, frame, real = setting
+    holding = []
+    for state in particles:
+        box = state.objects[0]
+        tip = np.array([box.position[0], box.position[1], 0.85])
+        joints = real.world.inverse_kinematics(tip, DOWN)
+        assert joints is not None
+        lifted = ObjectPose(box.class_name, box.is_target, tip - [0.0, 0.0, box.size[2] / 2],
+                            box.yaw, box.size)
+        holding.append(FetchState((lifted, *state.objects[1:]), 0, joints))
+    fresh = filt._fresh(evidence, holding, np.zeros(len(holding)), frame, 3,
+                        np.random.default_rng(6))
+    assert fresh
+    held_xy = holding[0].objects[0].position[:2]
+    for state in fresh:
+        assert len(state.objects) == len(holding[0].objects)
+        near = [o for o in state.objects
+                if np.linalg.norm(o.position[:2] - held_xy) < 0.03 and not o.is_target]
+        assert len(near) == 1 and state.objects[state.held] is near[0]
+
+
 def test_a_short_fresh_belief_with_another_object_count_replaces_every_particle(setting):
     """All particles lost, and perception now counts one box (2 objects with the hidden
     target, the kept particles have 3) and the generator finds fewer particles than asked
-    (max_draws cut short): the update keeps the fresh ones alone, repeated, never a mix of object
-    counts (a mix made the demo's executor stop with an unusable belief)."""
+    (max_draws cut short): the update keeps the fresh ones alone, repeated, never a mix
+    of object counts (a mix made the demo's executor stop with an unusable belief)."""
     filt, particles, _, _, _, real = setting
     short = ParticleFilter(BeliefGenerator(filt.generator.domain, dataclasses.replace(
         filt.generator.config, max_draws=1000)), filt.camera, filt.config)
