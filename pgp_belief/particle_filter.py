@@ -178,7 +178,8 @@ class ParticleFilter:
         if deprived:
             fresh_count = n if lost else max(1, round(cfg.reinvigorate_fraction * n))
             try:
-                fresh = self._fresh(evidence, moved, logs_arr, frame, fresh_count, rng)
+                fresh = self._fresh(evidence, moved, logs_arr, frame, fresh_count, rng,
+                                    action)
             except BeliefGenerationError:
                 fresh = []
             if fresh and lost:
@@ -199,19 +200,30 @@ class ParticleFilter:
 
     def _fresh(self, evidence: Sequence[ObjectEvidence], moved: list[FetchState],
                logs: np.ndarray, frame: ObservedFrame, count: int,
-               rng: np.random.Generator) -> list[FetchState]:
+               rng: np.random.Generator, action: ExecutedAction | None = None
+               ) -> list[FetchState]:
         """New particles from perception, completed by what the camera cannot see (the
         held object, objects on the goal) from the best propagated particle that agrees
-        with the grasp bit; none when the cup holds something and no particle does."""
+        with the grasp bit. When the cup holds something and no particle does (a blind
+        PICK found the object where no particle had it), the PICKed object is put on the
+        cup of a propagated particle; none if the action was no PICK."""
         agree = [i for i, s in enumerate(moved) if (s.held >= 0) == frame.grasp_contact]
+        seen_at = None  # where perception may still see the held object
         if frame.grasp_contact and not agree:
-            return []
+            if action is None or action.kind != PICK or \
+                    not 0 <= action.object_index < len(moved[0].objects):
+                return []
+            seen_at = moved[0].objects[action.object_index].position
+            moved, logs, agree = [self._grasped(moved[0], action.object_index)], \
+                np.zeros(1), [0]
         best = moved[max(agree, key=lambda i: logs[i])] if agree else moved[0]
         carried = [i for i, o in enumerate(best.objects)
                    if i == best.held or self._on_goal(o.position)] if agree else []
         if agree and best.held >= 0:
             evidence = _without_held(evidence, best.objects[best.held].position,
                                      self.config.held_detection_radius)
+            if seen_at is not None:
+                evidence = _without_held(evidence, seen_at, self.config.held_detection_radius)
         generator = self.generator
         if any(best.objects[i].is_target for i in carried):
             generator = BeliefGenerator(self.domain, dataclasses.replace(
@@ -223,6 +235,14 @@ class ParticleFilter:
             objects = (*state.objects, *(best.objects[i] for i in carried))
             out.append(self.domain.observe(FetchState(objects, held, best.joints))[0])
         return out
+
+    def _grasped(self, state: FetchState, index: int) -> FetchState:
+        """state with object index hanging on the cup at the state's joints."""
+        tip = self.domain.world.tool_pose(state.joints)[0]
+        o = state.objects[index]
+        lifted = dataclasses.replace(o, position=tip - np.array([0.0, 0.0, o.size[2] / 2]))
+        objects = tuple(lifted if i == index else other for i, other in enumerate(state.objects))
+        return FetchState(objects, index, state.joints)
 
     def _on_goal(self, position: np.ndarray) -> bool:
         tolerance = self.domain.world.config.goal_tolerance

@@ -221,6 +221,19 @@ def test_a_held_box_hanging_in_view_is_not_also_stood_on_the_shelf(setting):
         assert len(near) == 1 and state.objects[state.held] is near[0]
 
 
+def test_a_grasp_no_particle_expected_puts_the_picked_object_on_the_cup(setting):
+    """The cup reports contact after a PICK that no particle grasps with (a blind grasp
+    found the object elsewhere): the belief is rebuilt with that object on the cup
+    instead of failing the update (a fault test's episode ended on this)."""
+    filt, particles, evidence, _, frame, real = setting
+    assert frame.grasp_contact
+    result = filt.update(particles, np.full(len(particles), 1 / len(particles)),
+                         _idle(real), frame, evidence, np.random.default_rng(3))
+    assert result.reinvigorated and len(result.particles) == len(particles)
+    assert all(s.held >= 0 for s in result.particles)
+    assert {len(s.objects) for s in result.particles} == {len(particles[0].objects)}
+
+
 def test_a_short_fresh_belief_with_another_object_count_replaces_every_particle(setting):
     """All particles lost, and perception now counts one box (2 objects with the hidden
     target, the kept particles have 3) and the generator finds fewer particles than asked
