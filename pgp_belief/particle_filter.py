@@ -15,10 +15,12 @@ deprivation_distance (or none agrees with the grasp bit), a reinvigorate_fractio
 when only the effective sample size fell below min_ess_fraction. Fresh particles order
 their objects as the latest detections do, then what the camera cannot tell: the object on
 the cup and objects released on the goal table (behind the camera), both from the best
-propagated particle; a target among those is no longer hidden in the cabinet, so fresh
+propagated particle (a detection at the held object is that object, hanging in view, and
+is dropped; a grasp no particle expected puts the PICKed object on the cup); a target
+among those is no longer hidden in the cabinet, so fresh
 particles then get no hidden target. One belief has one set of objects: fresh particles
 with another number of objects than the kept ones (perception counts differently) join
-only a full reinvigoration.
+only a full reinvigoration, which keeps fresh particles alone.
 """
 
 from __future__ import annotations
