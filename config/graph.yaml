@@ -41,6 +41,8 @@ nodes:
     parameters:
       scenario: unknown_classes
       model_pgp: models/fetch/pgp_unknown
+      model_sf_pgp: models/fetch/sf_pgp_unknown
+      model_igp: models/fetch/igp_unknown
   - name: pgp_executor
     module: pgp_executor.node
     parameters:
