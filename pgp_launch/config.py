@@ -52,6 +52,9 @@ class NodeSpec:
     env: dict[str, str] = field(default_factory=dict)
     # Arguments placed before --ros-args, for modules that take their own options.
     args: tuple[str, ...] = ()
+    # Scheduling niceness added to the launcher's (0-19): a node off the critical path
+    # (perception at 1 Hz while the planner searches) yields the CPU to the others.
+    nice: int = 0
 
 
 @dataclass(frozen=True)
@@ -130,13 +133,16 @@ def _mapping(where: str, value: Any) -> dict[str, Any]:
 def _node(index: int, data: Any) -> NodeSpec:
     where = f"nodes[{index}]"
     data = _mapping(where, data)
-    _check_keys(where, data, {"name", "module", "parameters", "respawn", "env", "args"})
+    _check_keys(where, data, {"name", "module", "parameters", "respawn", "env", "args", "nice"})
     for key in ("name", "module"):
         if not isinstance(data.get(key), str) or not data[key]:
             raise GraphConfigError(f"{where}: '{key}' must be a non-empty string")
     name = data["name"]
     if not name.isidentifier() or keyword.iskeyword(name):
         raise GraphConfigError(f"{where}: node name {name!r} is not a valid ROS node name")
+    nice = data.get("nice", 0)
+    if isinstance(nice, bool) or not isinstance(nice, int) or not 0 <= nice <= 19:
+        raise GraphConfigError(f"{where}: 'nice' must be an integer in 0..19, got {nice!r}")
     return NodeSpec(
         name=name,
         module=data["module"],
@@ -144,6 +150,7 @@ def _node(index: int, data: Any) -> NodeSpec:
         respawn=bool(data.get("respawn", True)),
         env={k: str(v) for k, v in _mapping(f"{where}.env", data.get("env")).items()},
         args=tuple(str(a) for a in data.get("args") or ()),
+        nice=nice,
     )
 
 

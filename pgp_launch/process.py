@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
@@ -25,9 +26,16 @@ _PR_SET_PDEATHSIG = 1
 _LIBC = ctypes.CDLL(None, use_errno=True)
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: get SIGTERM if the launcher dies without cleaning up."""
-    _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+def _child_setup(nice: int) -> Callable[[], None]:
+    """What the child runs before exec: get SIGTERM if the launcher dies without cleaning
+    up, and lower its priority by nice (two system calls, safe between fork and exec)."""
+
+    def setup() -> None:
+        _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if nice:
+            os.nice(nice)
+
+    return setup
 
 
 def write_params_file(path: Path, node_name: str, parameters: dict[str, Any]) -> Path:
@@ -88,7 +96,7 @@ class NodeProcess:
             stdout=self._log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
-            preexec_fn=_die_with_parent,  # only a prctl call, safe before exec
+            preexec_fn=_child_setup(self.spec.nice),
         )
         self.started_at = time.monotonic()
 

@@ -1,9 +1,13 @@
-"""Known-class fetching episodes, unguided or guided by a trained model folder, with
-success and steps (95% CIs), planning time and how often proposals fell back.
+"""Simulated fetching episodes of one method on one scenario, with their statistics.
+
+Unguided or guided by a trained model folder, on known or unknown classes: success and
+steps (95% CIs), planning time and how often proposals fell back.
 
     python -m pgp_planner.cli.evaluate_fetch --method pgp --model models/fetch/pgp_known \
         --episodes 8 --seed 1000 --simulations 12 --out runs/fetch/eval_pgp.json \
         --csv docs/fetch_eval.csv
+    python -m pgp_planner.cli.evaluate_fetch --scenario unknown_classes --method pgp \
+        --model models/fetch/pgp_unknown --episodes 10 --out runs/fetch/eval_u_pgp.json
 
 --csv merges the run's row into a CSV of several runs (pgp_planner.learning.fetch_eval).
 """

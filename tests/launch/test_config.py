@@ -55,6 +55,8 @@ def test_use_sim_time_goes_to_every_node_but_the_clock_publisher() -> None:
         ({"nodes": [{"name": "a", "module": "m"}], "clock_publisher": "z"}, "clock_publisher"),
         ({"nodes": [{"name": "a", "module": "m"}], "record": {"topics": 3}}, "record.topics"),
         ({"nodes": [{"name": "a", "module": "m"}], "restart": {"delay": 1}}, "restart"),
+        ({"nodes": [{"name": "a", "module": "m", "nice": 25}]}, "'nice' must be an integer"),
+        ({"nodes": [{"name": "a", "module": "m", "nice": "low"}]}, "'nice' must be an integer"),
     ],
 )
 def test_malformed_graphs_name_the_fault(document: dict, fragment: str) -> None:
