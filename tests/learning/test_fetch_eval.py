@@ -122,3 +122,24 @@ def test_shipped_network_gives_finite_varying_place_values(tmp_path: Path) -> No
     state = FetchState(objects, 1, np.zeros(6))
     figure = plot_place_value_maps({"pgp": value}, history(), state, tmp_path / "map.png")
     assert figure.stat().st_size > 1000
+
+
+def test_every_model_the_demo_graph_names_is_that_methods_fetching_networks() -> None:
+    single_threaded()
+    from pgp_launch.config import load_graph_config
+    from pgp_planner.learning.checkpoint import load_checkpoint
+    from pgp_planner.learning.fetch_data import history_batch
+
+    graph = load_graph_config(Path("config/graph.yaml"))
+    planner = next(n for n in graph.nodes if n.name == "pgp_planner")
+    folders = {m: planner.parameters[f"model_{m}"] for m in ("pgp", "sf_pgp", "igp")}
+    assert folders == {m: f"models/fetch/{m}_unknown" for m in folders}
+    for method, folder in folders.items():
+        value, policy = load_fetch_networks(Path(folder))
+        for name in ("value.pt", "policy.pt"):
+            _, meta = load_checkpoint(Path(folder) / name)
+            assert meta["method"] == method and meta["data"]["trees"] == 256
+        with torch.no_grad():
+            scores = value(history_batch([history(), History([history().observations[0]])]))
+        assert torch.isfinite(scores).all() and scores[0] != scores[1]
+        assert policy.config.encoder == value.config.encoder
