@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> None:
                          "no_feasible_action": True})
             continue
         rows.append({"seed": seed, "success": episode.success, "failed": episode.failed,
-                     "steps": episode.steps, "return": float(sum(episode.rewards)),
+                     "belief_lost": episode.belief_lost, "steps": episode.steps,
+                     "return": float(sum(episode.rewards)),
                      "planning_s": float(np.sum(episode.planning_times)),
                      "planning_s_per_call": float(np.mean(episode.planning_times))})
     successes = [r for r in rows if r["success"]]
@@ -91,6 +92,7 @@ def main(argv: list[str] | None = None) -> None:
         "planning_s_per_call": asdict(mean_interval(
             [r["planning_s_per_call"] for r in rows if "planning_s_per_call" in r])),
         "no_feasible_action": sum("no_feasible_action" in r for r in rows),
+        "belief_lost": sum(bool(r.get("belief_lost")) for r in rows),
         "policy_proposals": proposed,
         "fallbacks": sum(g.fallbacks for g in guides),
         "fallback_rate": (sum(g.fallbacks for g in guides) / proposed) if proposed else None,

@@ -86,3 +86,23 @@ def test_unknown_class_trees_come_from_the_cli(tmp_path: Path, capsys) -> None:
     assert manifest["domain"]["name"] == "fetch_unknown_classes"
     dataset = TreeDataset(tmp_path)
     assert all(t.observations.shape[1] == OBSERVATION_SIZE for t in dataset.trajectories())
+
+
+def test_a_belief_the_filter_lost_ends_the_episode_unsuccessful(monkeypatch) -> None:
+    """Every particle predicting a failure the true world did not have (seen in an IGP
+    evaluation episode) leaves the search no live particle: the episode ends, marked."""
+    from pgp_planner.domains.fetch.belief import FetchFilter
+    from pgp_planner.domains.fetch.transition import failed_state
+    from pgp_planner.episode import BeliefUpdate
+    from pgp_planner.pomcpow.domain import ParticleBelief
+
+    def all_terminal(self, belief, action, observation, rng) -> BeliefUpdate:
+        return BeliefUpdate(ParticleBelief([failed_state(s) for s in belief.particles]),
+                            reinvigorated=len(belief.particles))
+
+    monkeypatch.setattr(FetchFilter, "update", all_terminal)
+    config = FetchConfig()
+    episode = run_fetch_episode(0, config.search_options(num_simulations=4),
+                                n_particles=4, config=config)
+    assert episode.belief_lost and not episode.success and not episode.failed
+    assert episode.steps == 1 and len(episode.planning_times) == 1

@@ -22,6 +22,7 @@ from pgp_planner.domains.fetch.transition import applicable, execute
 from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
 from pgp_planner.episode import SearchCallback, step_seed
 from pgp_planner.pomcpow.domain import History, ParticleBelief
+from pgp_planner.pomcpow.errors import ParticleDeprivationError
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.pomcpow.search import POMCPOW, SearchResult
 from pgp_world.config import WorldConfig
@@ -72,6 +73,9 @@ class FetchEpisode:
     planning_times: list[float] = field(default_factory=list)
     simulations: list[int] = field(default_factory=list)
     reinvigorated: list[int] = field(default_factory=list)
+    belief_lost: bool = False
+    """The filter left no live particle (every one predicted a terminal state the true
+    world did not reach), so the planner could not go on: the episode ends unsuccessful."""
 
     @property
     def steps(self) -> int:
@@ -101,8 +105,12 @@ def run_fetch_episode(seed: int, options: POMCPOWOptions, *, n_particles: int = 
         for t in range(config.horizon):
             depth = min(options.max_depth, config.horizon - t)
             start = time.monotonic()
-            result = planner.search(belief, history, seed=step_seed(seed, t),
-                                    max_depth=depth, record=record)
+            try:
+                result = planner.search(belief, history, seed=step_seed(seed, t),
+                                        max_depth=depth, record=record)
+            except ParticleDeprivationError:
+                episode.belief_lost = True
+                break
             episode.planning_times.append(time.monotonic() - start)
             episode.simulations.append(result.simulations)
             if on_search is not None:
