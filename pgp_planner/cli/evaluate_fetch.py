@@ -73,8 +73,9 @@ def main(argv: list[str] | None = None) -> None:
             rows.append({"seed": seed, "success": False, "failed": True, "steps": None,
                          "no_feasible_action": True})
             continue
-        rows.append({"seed": seed, "success": episode.success, "failed": episode.failed,
-                     "belief_lost": episode.belief_lost, "steps": episode.steps,
+        rows.append({"seed": seed, "success": bool(episode.success),
+                     "failed": bool(episode.failed), "belief_lost": bool(episode.belief_lost),
+                     "steps": episode.steps,
                      "return": float(sum(episode.rewards)),
                      "planning_s": float(np.sum(episode.planning_times)),
                      "planning_s_per_call": float(np.mean(episode.planning_times))})

@@ -100,7 +100,8 @@ def read_state(world: World, template: FetchState, config: FetchConfig) -> Fetch
     ]
     failed = failed or any(not objects[i].is_target for i in resting)
     succeeded = not failed and any(objects[i].is_target for i in resting)
-    return FetchState(tuple(objects), grasp, world.joint_positions(), failed, succeeded)
+    return FetchState(tuple(objects), grasp, world.joint_positions(), bool(failed),
+                      bool(succeeded))
 
 
 def _on_goal(position: np.ndarray, height: float, tolerance: float) -> bool:
