@@ -61,9 +61,10 @@ def plot_methods(summary: list[dict[str, object]], path: Path) -> Path:
     order = list(LABELS)
     rows = sorted(summary, key=lambda r: (str(r["scenario"]), order.index(str(r["method"]))))
     scenarios = {str(r["scenario"]) for r in rows}
-    names = [LABELS[str(r["method"])] + ("" if len(scenarios) == 1 else f"\n{r['scenario']}")
+    names = [LABELS[str(r["method"])]
+             + ("" if len(scenarios) == 1 else "\n" + str(r["scenario"]).split("_")[0])
              for r in rows]
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4))
+    fig, axes = plt.subplots(1, 3, figsize=(max(11.0, 2.4 * len(rows)), 3.6))
     panels = (("success", "success", "success rate"),
               ("steps", "steps", "time-steps of successful episodes"),
               ("time_s", "time", "planning time per call (s)"))
@@ -78,10 +79,12 @@ def plot_methods(summary: list[dict[str, object]], path: Path) -> Path:
             if key == "success":
                 ax.annotate(f"{row['successes']}/{row['episodes']}", (x, est),
                             textcoords="offset points", xytext=(8, -3), fontsize=8)
-        ax.set_xticks(range(len(rows)), names)
+        ax.set_xticks(range(len(rows)), names, fontsize=8)
         ax.set_xlim(-0.5, len(rows) - 0.5)
         ax.set_title(title)
     axes[0].set_ylim(0, 1)
+    for ax in axes[1:]:  # a t interval of few episodes can reach below zero
+        ax.set_ylim(bottom=0)
     return save(fig, path)
 
 
