@@ -8,6 +8,8 @@
 #   parameters  written as {name: {ros__parameters: {...}}} (optional)
 #   respawn     restart the node when it dies, with backoff (default true)
 #   env, args   extra environment variables / arguments before --ros-args (optional)
+#   nice        scheduling niceness 0-19 (default 0): the nodes off the planning path
+#               yield the CPU to the planner (and sim_bridge's real-time loop) on 2 cores
 # use_sim_time is given to every node except clock_publisher (and the recorder).
 # record: a bag of the run in <output>/<run id>/ (mcap, rosbag2 metadata version 9);
 #   topics: all, or a list; exclude: topics left out of "all".
@@ -30,11 +32,13 @@ nodes:
       real_time_factor: 1.0
   - name: pgp_perception
     module: pgp_perception.node
+    nice: 10
     env: {OMP_NUM_THREADS: "1"}
     parameters:
       max_rate_hz: 1.0
   - name: pgp_belief
     module: pgp_belief.node
+    nice: 5
     env: {OMP_NUM_THREADS: "1"}
   - name: pgp_planner
     module: pgp_planner.node
@@ -45,6 +49,7 @@ nodes:
       model_igp: models/fetch/igp_unknown
   - name: pgp_executor
     module: pgp_executor.node
+    nice: 5
     parameters:
       scenario: unknown_classes
       num_simulations: 60

@@ -93,3 +93,7 @@ def test_the_demo_graph_runs_every_node_on_simulated_time() -> None:
     assert all(n.respawn for n in config.nodes)
     for node in config.nodes[1:]:
         assert config.node_parameters(node)["use_sim_time"] is True
+    # The planner and sim_bridge's real-time loop keep priority; the others yield.
+    nice = {n.name: n.nice for n in config.nodes}
+    assert nice["pgp_planner"] == nice["sim_bridge"] == 0
+    assert min(nice["pgp_perception"], nice["pgp_belief"], nice["pgp_executor"]) > 0
