@@ -42,6 +42,7 @@ nodes:
     env: {OMP_NUM_THREADS: "1"}
   - name: pgp_planner
     module: pgp_planner.node
+    env: {OMP_NUM_THREADS: "1"}
     parameters:
       scenario: unknown_classes
       model_pgp: models/fetch/pgp_unknown

@@ -97,3 +97,8 @@ def test_the_demo_graph_runs_every_node_on_simulated_time() -> None:
     nice = {n.name: n.nice for n in config.nodes}
     assert nice["pgp_planner"] == nice["sim_bridge"] == 0
     assert min(nice["pgp_perception"], nice["pgp_belief"], nice["pgp_executor"]) > 0
+    # The torch users run one OpenMP thread: two spinning threads per process on 2 shared
+    # cores made the planner's network passes (and its first search) 3x slower.
+    for node in config.nodes:
+        if node.name in ("pgp_perception", "pgp_belief", "pgp_planner"):
+            assert node.env.get("OMP_NUM_THREADS") == "1", node.name
