@@ -20,7 +20,9 @@ is dropped; a grasp no particle expected puts the PICKed object on the cup); a t
 among those is no longer hidden in the cabinet, so fresh
 particles then get no hidden target. One belief has one set of objects: fresh particles
 with another number of objects than the kept ones (perception counts differently) join
-only a full reinvigoration, which keeps fresh particles alone.
+only a full reinvigoration, which keeps fresh particles alone. After a PICK that found
+nothing, fresh particles must agree with the miss (the same PICK re-simulated in them finds
+nothing either): twice as many are drawn and the disagreeing ones dropped.
 """
 
 from __future__ import annotations
@@ -179,11 +181,14 @@ class ParticleFilter:
         states = [moved[i] for i in kept]
         if deprived:
             fresh_count = n if lost else max(1, round(cfg.reinvigorate_fraction * n))
+            missed = action.kind == PICK and not frame.grasp_contact
             try:
-                fresh = self._fresh(evidence, moved, logs_arr, frame, fresh_count, rng,
-                                    action)
+                fresh = self._fresh(evidence, moved, logs_arr, frame,
+                                    fresh_count * (2 if missed else 1), rng, action)
             except BeliefGenerationError:
                 fresh = []
+            if missed:
+                fresh = (self.consistent_with_miss(fresh, action, rng) or fresh)[:fresh_count]
             if fresh and lost:
                 # Every kept particle is wrong: only fresh ones, repeated up to n when the
                 # generator returned a short belief (mixing in kept ones could also mix
@@ -199,6 +204,17 @@ class ParticleFilter:
                                         "perception gave none")
         return FilterResult(states, np.full(len(states), 1.0 / len(states)), deprived,
                             np.asarray(logs))
+
+    def consistent_with_miss(self, states: Sequence[FetchState], action: ExecutedAction,
+                             rng: np.random.Generator) -> list[FetchState]:
+        """The states in which the PICK that just found nothing would also have found
+        nothing (and knocked nothing over). Fresh particles come from perception, which
+        cannot see the hidden target, so without this test each reinvigoration after a
+        blind miss put the target back where the cup had just been (the demo repeated
+        blind PICKs of the same place)."""
+        return [s for s in states
+                if (after := self.propagate(s, action, int(rng.integers(2**31)))).held < 0
+                and not after.failed]
 
     def _fresh(self, evidence: Sequence[ObjectEvidence], moved: list[FetchState],
                logs: np.ndarray, frame: ObservedFrame, count: int,

@@ -257,3 +257,36 @@ def test_a_short_fresh_belief_with_another_object_count_replaces_every_particle(
     assert result.reinvigorated and len(result.particles) == len(particles)
     assert {len(s.objects) for s in result.particles} == {2}
     assert len({id(s) for s in result.particles}) < len(particles)  # short, repeated
+
+
+def test_fresh_particles_after_a_blind_miss_keep_the_target_away_from_the_cup(setting):
+    """A blind PICK at where one particle has the hidden target found nothing: that
+    particle disagrees with the miss, the same particle with its target elsewhere agrees,
+    and an update that reinvigorates hands on only agreeing ones."""
+    filt, particles, _, _, _, real = setting
+    target = len(particles[0].objects) - 1
+    assert particles[0].objects[target].is_target
+    real.show(particles[0])
+    pick_rng, action = FastRng(5), None
+    while action is None or action.object_index != target:
+        action = sample_pick(real.world, real.planner, particles[0], pick_rng, real.config)
+    blind = ExecutedAction(PICK, target, action.contact_point, action.contact_normal,
+                           np.zeros(3), 0.0, action.joint_goal)
+    moved = particles[0].objects[target]  # the same particle, its target 20 cm aside
+    away = dataclasses.replace(particles[0], objects=(*particles[0].objects[:target],
+                               dataclasses.replace(moved, position=moved.position + np.array(
+                                   [0.0, 0.2 if moved.position[1] < 0 else -0.2, 0.0]))))
+    agreeing = filt.consistent_with_miss([particles[0], away], blind,
+                                         np.random.default_rng(0))
+    assert len(agreeing) == 1 and agreeing[0] is away
+    world, truth = scene(4)  # the true scene, unchanged by the miss
+    image = world.capture(CAMERA)
+    evidence = evidence_of(truth, np.random.default_rng(5), [1, 2])
+    world.close()
+    n = len(particles)  # every particle expected a grasp: the belief is lost
+    result = filt.update([particles[0]] * n, np.full(n, 1 / n), blind,
+                         ObservedFrame(image.rgb, image.depth, False), evidence,
+                         np.random.default_rng(4))
+    assert result.reinvigorated and len(result.particles) == n
+    distinct = list({id(s): s for s in result.particles}.values())
+    assert filt.consistent_with_miss(distinct, blind, np.random.default_rng(1)) == distinct
