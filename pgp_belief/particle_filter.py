@@ -210,8 +210,7 @@ class ParticleFilter:
         """The states in which the PICK that just found nothing would also have found
         nothing (and knocked nothing over). Fresh particles come from perception, which
         cannot see the hidden target, so without this test each reinvigoration after a
-        blind miss put the target back where the cup had just been (the demo repeated
-        blind PICKs of the same place)."""
+        blind miss could put the target back where the cup had just been."""
         return [s for s in states
                 if (after := self.propagate(s, action, int(rng.integers(2**31)))).held < 0
                 and not after.failed]
