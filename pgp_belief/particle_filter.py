@@ -22,7 +22,8 @@ particles then get no hidden target. One belief has one set of objects: fresh pa
 with another number of objects than the kept ones (perception counts differently) join
 only a full reinvigoration, which keeps fresh particles alone. After a PICK that found
 nothing, fresh particles must agree with the miss (the same PICK re-simulated in them finds
-nothing either): twice as many are drawn and the disagreeing ones dropped.
+nothing either): twice as many are drawn and the disagreeing ones dropped (when none
+agrees, the drawn ones are used as they are rather than none).
 """
 
 from __future__ import annotations
