@@ -163,6 +163,13 @@ class ExecutorNode(Node):
             goal_handle.abort()
         return result
 
+    def destroy_node(self) -> None:
+        """Ends a running goal first (its waits raise), so that the process can exit."""
+        self.robot.stopping.set()
+        if self._busy.acquire(timeout=5.0):
+            self._busy.release()
+        super().destroy_node()
+
     def _abort(self, goal_handle, result, code: int, reason: str):
         self.get_logger().warning(f"goal aborted ({code}): {reason}")
         result.error_code, result.error_msg = code, reason

@@ -53,6 +53,9 @@ class RosRobot:
                  limits: JointLimits, callback_group) -> None:
         self.node, self.config, self.motion, self.limits = node, config, motion, limits
         self.canceled: Callable[[], bool] = lambda: False
+        self.stopping = threading.Event()
+        """Set when the node shuts down: every wait ends, so a running episode lets the
+        process exit (rclpy's worker threads are joined at interpreter exit)."""
         self.method, self.num_simulations = config.method, config.num_simulations
         self._lock = threading.Lock()
         self._frames: OrderedDict[tuple[int, int], list] = OrderedDict()
@@ -109,10 +112,15 @@ class RosRobot:
             value = predicate()
             if value:
                 return value
+            if self.stopping.is_set():
+                raise RobotUnavailable(f"shutting down while waiting for {what}")
             if self.canceled():
                 raise RobotUnavailable(f"canceled while waiting for {what}")
             time.sleep(0.02)
         raise RobotUnavailable(f"timed out after {timeout:.0f} s waiting for {what}")
+
+    def _interrupted(self) -> bool:
+        return self.canceled() or self.stopping.is_set()
 
     def _future(self, future, timeout: float, what: str):
         self._wait(future.done, timeout, what)
@@ -192,7 +200,7 @@ class RosRobot:
                 self._wait(answered, max(wait, 0.0), "the updated belief")
                 break
             except RobotUnavailable:
-                if self.canceled() or time.monotonic() >= deadline:
+                if self._interrupted() or time.monotonic() >= deadline:
                     raise
                 self.node.get_logger().warning("no updated belief yet; update sent again")
         return self.belief_from_msg(self.latest("belief"))
@@ -225,7 +233,7 @@ class RosRobot:
                                   self.config.answer_timeout_s,
                                   "pgp_planner to accept the Plan goal")
         except RobotUnavailable as err:
-            if self.canceled():
+            if self._interrupted():
                 raise
             return PlanOutcome(None, error=str(err))
         result_future = handle.get_result_async()
