@@ -20,8 +20,10 @@ from pgp_planner.domains.fetch.scene import object_class
 from pgp_planner.domains.fetch.types import ObjectPose
 from pgp_world.world import World
 
-SURFACE_SPACING = 0.012
-"""Distance (m) between the surface points rays are cast to (4-6 pixels at the shelf)."""
+SURFACE_SPACING = 0.008
+"""Distance (m) between the surface points rays are cast to (3-4 pixels at the shelf). At
+12 mm a strip of the target seen through a gap between two boxes could fall between the
+rays' columns (1 of 6400 particles showed 48 pixels and more)."""
 STOP_SHORT = 0.002
 """Rays end this far (m) before their point, so the object's own face does not count."""
 

@@ -72,6 +72,9 @@ class PerceptionConfig:
     270 degrees, since the estimator's worst errors are such turns)."""
     refine_erode_pixels: int = 2
     """Mask erosion for the points the shapes are fitted to (edge pixels mix surfaces)."""
+    silhouette_erode_pixels: int = 0
+    """Mask erosion for the points a fitted shape's class evidence is scored on (refine.py:
+    the silhouette's edge is what tells the two 120 mm boxes apart)."""
     refined_position_std: float = 0.003
     refined_yaw_std_deg: float = 2.0
     """Jitter (m, degrees) of the poses drawn from the fits."""
@@ -155,16 +158,18 @@ class Perception:
             else:
                 core = self._cloud(depth, mask, cfg.refine_erode_pixels, camera)
                 core = core if len(core) >= cfg.min_points else cloud
+                silhouette = self._cloud(depth, mask, cfg.silhouette_erode_pixels, camera)
                 same_role = [i for i, c in enumerate(CLASSES) if c.is_target == looks_red]
                 for c in sorted({*map(int, candidates), *same_role}):
-                    fits = self._fits(cloud, core, c, near_depth, camera, rng)
-                    shape_fit[c] = max(f.log_likelihood for f in fits)
+                    fits = self._fits(cloud, core, silhouette, c, near_depth, camera, rng)
+                    shape_fit[c] = max(f.class_log_likelihood for f in fits)
                     positions, yaws = draw_poses(fits, cfg.poses_per_class,
                                                  cfg.refined_position_std,
                                                  np.radians(cfg.refined_yaw_std_deg), rng)
                     poses += [PoseHypothesis(c, position, yaw_quaternion(yaw), 1.0)
                               for position, yaw in zip(positions, yaws, strict=True)]
-            probabilities = fuse_class_probabilities(d.probabilities, shape_fit)
+            probabilities = fuse_class_probabilities(
+                d.probabilities, shape_fit, self.refine_config.shape_outlier_probability)
             objects.append(PerceivedObject(d.box, d.score, probabilities, d.probabilities, mask,
                                            looks_red, tuple(poses)))
         return objects
@@ -176,15 +181,16 @@ class Perception:
         return masked_cloud(depth, core if core.sum() >= self.config.min_points else mask,
                             camera)
 
-    def _fits(self, cloud: np.ndarray, core: np.ndarray, class_index: int,
-              near_depth: np.ndarray, camera: CameraModel, rng: np.random.Generator
-              ) -> list[Fit]:
+    def _fits(self, cloud: np.ndarray, core: np.ndarray, silhouette: np.ndarray,
+              class_index: int, near_depth: np.ndarray, camera: CameraModel,
+              rng: np.random.Generator) -> list[Fit]:
         """ICP fits of the class's shape to the mask's core points, started from the
         estimator's samples on the whole cloud, its mode turned by quarter turns, and the
         points' centroid pushed back along the view by half the class's smaller width (in
         case the estimator is far off) at the mode's four quarter turns; all standing on
         the middle shelf (the scenes' objects stand upright there, and the belief snaps
-        them there too)."""
+        them there too). The class evidence is scored on `silhouette` (the mask eroded by
+        silhouette_erode_pixels)."""
         cfg = self.config
         shape = CLASSES[class_index].world_class
         s: PoseSamples = self.poses.sample(cloud, class_index, cfg.refine_starts, rng,
@@ -200,5 +206,5 @@ class Perception:
                                     np.tile(behind, (4, 1))])
         positions[:, 2] = SHELF_TOP + shape.size[2] / 2
         return refine(core, shape, positions, yaws, near_depth,
-                      camera, self.refine_config, rng)
+                      camera, self.refine_config, rng, silhouette)
 

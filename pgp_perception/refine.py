@@ -8,6 +8,11 @@ shape that leaves observed points unexplained, or would stand where the camera s
 through to something behind it, is unlikely. That tells apart the box sizes (1-2 cm
 apart) that look alike to the detector, and is safe under occlusion: a part of the shape
 hidden behind something nearer is never counted against it.
+
+Two scores come from each fit: the pose weight, on the points fitted (away from the
+silhouette's edge, loosely: it only ranks a class's fits), and the class evidence, on the
+whole silhouette and tightly, since a face's width is what tells the boxes apart; two
+pixels of erosion take about as much off a face as the boxes differ by.
 """
 
 from __future__ import annotations
@@ -44,12 +49,21 @@ class RefineConfig:
     point_to_point_weight: float = 0.2
     """Weight of the point-to-point term beside point-to-plane (keeps faces from sliding)."""
     inlier_distance: float = 0.006
-    """An observed point within this of the fitted surface is explained by it."""
+    """An observed point within this of the fitted surface is explained by it (pose
+    weight)."""
+    class_inlier_distance: float = 0.003
+    """The same for the class evidence: just over the largest gap between a surface point
+    and the model's points (half the diagonal of the spacing's grid, 2.8 mm). At 6 mm a
+    box 2 cm narrower explained every point of a face."""
     see_through_margin: float = 0.015
     """The camera sees through a surface point when its depth is this much farther."""
     unexplained_weight: float = 12.0
     see_through_weight: float = 12.0
     """Log-likelihood per unit fraction of unexplained points / seen-through surface."""
+    shape_outlier_probability: float = 0.05
+    """Chance that a class's best fit is wrong (ICP stuck, a mask that takes in a
+    neighbour): the least a class's shape likelihood can be against the best one's, so
+    that a confident detector is not overruled by one bad fit."""
 
 
 @dataclass(frozen=True)
@@ -66,8 +80,11 @@ class Fit:
     position: np.ndarray
     yaw: float
     log_likelihood: float
+    """The pose weight among a class's fits."""
     unexplained: float
     see_through: float
+    class_log_likelihood: float
+    """The class evidence (refine's silhouette points at class_inlier_distance)."""
 
 
 def _grid(length: float, spacing: float) -> np.ndarray:
@@ -199,13 +216,20 @@ def nearest_depth(depth: np.ndarray) -> np.ndarray:
     return minimum_filter(np.where(np.isfinite(depth) & (depth > 0), depth, np.inf), size=3)
 
 
-def score(cloud: np.ndarray, model: ShapeModel, position: np.ndarray, yaw: float,
-          near_depth: np.ndarray, camera: CameraModel, config: RefineConfig) -> Fit:
-    """How well the shape at this pose explains the cloud and the free space in front
-    (near_depth: nearest_depth of the frame)."""
-    rotation = _rotation_z(yaw)
+def _unexplained(cloud: np.ndarray, model: ShapeModel, position: np.ndarray,
+                 rotation: np.ndarray, inlier_distance: float) -> float:
     distance, _ = model.tree.query((cloud - position) @ rotation)
-    unexplained = float(np.mean(distance > config.inlier_distance))
+    return float(np.mean(distance > inlier_distance))
+
+
+def score(cloud: np.ndarray, model: ShapeModel, position: np.ndarray, yaw: float,
+          near_depth: np.ndarray, camera: CameraModel, config: RefineConfig,
+          silhouette: np.ndarray | None = None) -> Fit:
+    """How well the shape at this pose explains the cloud and the free space in front
+    (near_depth: nearest_depth of the frame); with silhouette (the points of the whole
+    mask) also the class evidence."""
+    rotation = _rotation_z(yaw)
+    unexplained = _unexplained(cloud, model, position, rotation, config.inlier_distance)
     world = model.points @ rotation.T + position
     facing = np.sum((model.normals @ rotation.T) * (camera.position - world), axis=1) > 0
     pixels, z = camera.world_to_pixels(world[facing])
@@ -216,20 +240,31 @@ def score(cloud: np.ndarray, model: ShapeModel, position: np.ndarray, yaw: float
     if inside.any():
         seen = near_depth[v[inside], u[inside]]
         see_through = float(np.mean(seen > z[inside] + config.see_through_margin))
-    log_likelihood = -(config.unexplained_weight * unexplained
-                       + config.see_through_weight * see_through)
-    return Fit(position, yaw, log_likelihood, unexplained, see_through)
+    seen_through = config.see_through_weight * see_through
+    log_likelihood = -(config.unexplained_weight * unexplained + seen_through)
+    class_log_likelihood = log_likelihood
+    if silhouette is not None:
+        class_log_likelihood = -(config.unexplained_weight * _unexplained(
+            silhouette, model, position, rotation, config.class_inlier_distance)
+            + seen_through)
+    return Fit(position, yaw, log_likelihood, unexplained, see_through, class_log_likelihood)
+
+
+def _subset(cloud: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    return cloud[rng.choice(len(cloud), count, replace=False)] if len(cloud) > count else cloud
 
 
 def refine(cloud: np.ndarray, object_class: ObjectClass, positions: np.ndarray,
            yaws: np.ndarray, near_depth: np.ndarray, camera: CameraModel,
-           config: RefineConfig, rng: np.random.Generator) -> list[Fit]:
-    """Each (position, yaw) start fitted to the cloud and scored."""
-    if len(cloud) > config.max_points:
-        cloud = cloud[rng.choice(len(cloud), config.max_points, replace=False)]
+           config: RefineConfig, rng: np.random.Generator,
+           silhouette: np.ndarray | None = None) -> list[Fit]:
+    """Each (position, yaw) start fitted to the cloud and scored; the class evidence on
+    silhouette (the whole mask's points; default: the cloud)."""
+    cloud = _subset(cloud, config.max_points, rng)
+    silhouette = _subset(cloud if silhouette is None else silhouette, config.max_points, rng)
     model = shape_model(object_class, config.spacing)
     fitted, fitted_yaws = icp(cloud, model, positions, yaws, config)
-    return [score(cloud, model, p, float(y), near_depth, camera, config)
+    return [score(cloud, model, p, float(y), near_depth, camera, config, silhouette)
             for p, y in zip(fitted, fitted_yaws, strict=True)]
 
 
@@ -246,14 +281,15 @@ def draw_poses(fits: list[Fit], count: int, position_std: float, yaw_std: float,
     return positions, np.angle(np.exp(1j * yaws))
 
 
-def fuse_class_probabilities(probabilities: np.ndarray,
-                             log_likelihoods: dict[int, float]) -> np.ndarray:
-    """p(c | o) times each fitted class's shape likelihood, renormalised. Classes that were
-    not fitted (too unlikely to get pose samples) take the worst fitted likelihood."""
+def fuse_class_probabilities(probabilities: np.ndarray, log_likelihoods: dict[int, float],
+                             outlier_probability: float = 0.0) -> np.ndarray:
+    """p(c | o) times each fitted class's shape likelihood (relative to the best, and at
+    least outlier_probability), renormalised. Classes that were not fitted (too unlikely
+    to get pose samples) take the worst fitted likelihood."""
     if not log_likelihoods:
         return probabilities
     worst = min(log_likelihoods.values())
     best = max(log_likelihoods.values())
     shape = np.array([log_likelihoods.get(c, worst) for c in range(len(probabilities))])
-    fused = probabilities * np.exp(shape - best)
+    fused = probabilities * np.maximum(np.exp(shape - best), outlier_probability)
     return fused / fused.sum()

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.ndimage import binary_erosion
 
 from pgp_perception.classes import CLASSES
 from pgp_perception.evaluation import yaw_error
@@ -102,3 +103,43 @@ def test_fusion_multiplies_and_renormalises():
     assert fused == pytest.approx([0.75, 0.25, 0.0])
     assert fuse_class_probabilities(np.array([0.2, 0.8]), {}) == pytest.approx([0.2, 0.8])
 
+
+def test_one_bad_fit_does_not_overrule_a_confident_detector():
+    """The shape likelihood is floored at the chance that a fit is wrong."""
+    fused = fuse_class_probabilities(np.array([0.98, 0.02]), {0: -20.0, 1: 0.0}, 0.05)
+    assert fused == pytest.approx([0.98 * 0.05 / (0.98 * 0.05 + 0.02), 0.02 / (0.049 + 0.02)])
+    assert fused[0] > fused[1]
+    even = fuse_class_probabilities(np.array([0.5, 0.5]), {0: -20.0, 1: 0.0}, 0.05)
+    assert even[1] > 0.9  # where the detector cannot tell, the shape decides
+
+
+
+def test_scored_on_the_whole_mask_the_fit_tells_the_two_120_mm_boxes_apart():
+    """The boxes 50x80 and 60x100 differ by 1-2 cm in width: the fit uses the eroded core
+    (edge pixels mix surfaces), but the score needs the silhouette's edge."""
+    synthesizer = SceneSynthesizer(SyntheticConfig(width=320, height=240))
+    try:
+        camera = CameraModel.from_world_camera(synthesizer.camera)
+        rng = np.random.default_rng(5)
+        checked, worse_on_core = 0, []
+        while checked < 3:
+            sample = synthesizer.sample(rng)
+            for k, c in enumerate(sample.classes):
+                mask = sample.segmentation == k
+                if int(c) not in (3, 4) or mask.sum() < 1500:
+                    continue
+                core = masked_cloud(sample.depth, binary_erosion(mask, iterations=2), camera)
+                whole = masked_cloud(sample.depth, mask, camera)
+                near = nearest_depth(sample.depth)
+                starts = np.tile(sample.positions[k], (4, 1))
+                yaws = float(sample.yaws[k]) + np.pi / 2 * np.arange(4)
+                fits = {i: refine(core, CLASSES[i].world_class, starts, yaws, near, camera,
+                                  CONFIG, rng, silhouette=whole) for i in (3, 4)}
+                evidence = {i: max(f.class_log_likelihood for f in fits[i]) for i in fits}
+                on_core = {i: max(f.log_likelihood for f in fits[i]) for i in fits}
+                assert evidence[int(c)] > evidence[7 - int(c)] + 0.5, (int(c), evidence)
+                worse_on_core.append(on_core[int(c)] - on_core[7 - int(c)] < 0.5)
+                checked += 1
+    finally:
+        synthesizer.close()
+    assert any(worse_on_core)  # the eroded core's loose score could not tell
