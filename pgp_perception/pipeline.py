@@ -67,9 +67,11 @@ class PerceptionConfig:
     """ICP-fit pose samples to the class's shape and fuse the shape likelihood into p(c | o).
     Every class of the object's colour role is fitted, besides those the detector finds
     likely, so the shape can correct the detector."""
-    refine_starts: int = 4
+    refine_starts: int = 8
     """Estimator samples per class used as ICP starts (plus the mode turned by 90, 180 and
-    270 degrees, since the estimator's worst errors are such turns)."""
+    270 degrees, since the estimator's worst errors are such turns). More starts, fewer
+    objects whose every fit lands in one wrong basin: with 4, 11 % of held-out beliefs
+    had no particle near the visible objects, with 8, 9 % (docs/perception.md)."""
     refine_erode_pixels: int = 2
     """Mask erosion for the points the shapes are fitted to (edge pixels mix surfaces)."""
     silhouette_erode_pixels: int = 0
