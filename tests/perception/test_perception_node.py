@@ -74,16 +74,19 @@ def test_detections_carry_distributions_and_world_poses(topics):
 
 
 def test_the_rate_cap_spaces_processed_frames(ros_client, topics):
-    """max_rate_hz 1 with the camera at 2 Hz: detections arrive a second or more apart
-    (wall time: the node's pacing; load can only widen the gaps), the frames between
-    them are dropped."""
+    """max_rate_hz 1 with the camera at 2 Hz: processing starts a second or more apart, the
+    frames between are dropped. A message leaves when its processing ends, so one gap
+    between arrivals may be shorter by how much longer the earlier frame took (it took 0.85
+    s once in CI); the mean over five gaps carries that only once, divided by five (without
+    the cap it is the camera period or the processing time, about 0.5 s)."""
     arrivals: list[float] = []
     sub = ros_client.node.create_subscription(
         DetectionArray, "/perception/detections", lambda _: arrivals.append(time.monotonic()),
         10)
-    wait_for(lambda: len(arrivals) >= 4, 30.0, "four detection messages")
+    wait_for(lambda: len(arrivals) >= 6, 40.0, "six detection messages")
     ros_client.node.destroy_subscription(sub)
-    assert min(np.diff(arrivals[:4])) >= 0.9, np.diff(arrivals[:4])
+    gaps = np.diff(arrivals[:6])
+    assert gaps.mean() >= 0.9, gaps
 
 
 def _frame(client: RosClient, rgb_encoding: str, depth_shape: tuple[int, int], sec: int):
