@@ -28,6 +28,7 @@ from pgp_planner.domains.fetch.sampling import (
     realise_place,
     release_tip,
 )
+from pgp_planner.domains.fetch.transition import guard_depth
 from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
 from pgp_world.fixtures import GOAL_CENTER
 
@@ -57,9 +58,8 @@ class MotionTiming:
     """rad/s on the final descent and the lift, slow enough for the suction cup."""
     probe_step: float = 0.01
     """Guarded descent: how far (m) the cup goes down per probe when it found no contact
-    at the planned contact (the scene estimate's top face was too high) ..."""
-    probe_steps: int = 3
-    """... and how many probes before the grasp counts as failed."""
+    at the planned contact (the scene estimate's top face was too high), as far down as
+    the planner's simulation of a PICK goes (transition.guard_depth)."""
     min_segment_s: float = 0.2
 
 
@@ -191,12 +191,15 @@ class MotionPlanner:
     def guarded_descent(self, action: FetchAction, touching: Callable[[], bool],
                         follow: Callable[[Segment], bool]) -> FetchAction:
         """Probe further down from the planned contact while the cup touches nothing
-        (perception puts top faces ~1 cm off); the PICK as executed: joint_goal and
+        (perception puts top faces ~1 cm off, and a hidden object's class, so its height,
+        is uncertain); the PICK as executed: joint_goal and
         contact_point where the cup stopped, so the belief's filter replays the grasp the
         cup really made (a probe can land on another, lower object) instead of the
         planned one."""
         joints = action.joint_goal
-        for _ in range(self.timing.probe_steps):
+        tip, _ = self.domain.world.tool_pose(joints)
+        depth = guard_depth(tip, self.domain.config)
+        for _ in range(math.floor(depth / self.timing.probe_step + 1e-9)):
             if touching():
                 break
             segment = self.lowered(joints, self.timing.probe_step)

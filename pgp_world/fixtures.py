@@ -25,6 +25,14 @@ GOAL_COLOR = (0.25, 0.35, 0.8, 1.0)
 PEDESTAL_COLOR = (0.3, 0.3, 0.3, 1.0)
 
 
+def support_height(x: float, y: float) -> float:
+    """Height of the surface an object at (x, y) stands on: the goal table's top inside
+    its square, else the middle shelf's."""
+    half = GOAL_SIZE / 2
+    in_goal = abs(x - GOAL_CENTER[0]) <= half and abs(y - GOAL_CENTER[1]) <= half
+    return GOAL_TOP if in_goal else SHELF_TOP
+
+
 @dataclass(frozen=True)
 class Fixtures:
     """Body ids of the static scene."""

@@ -28,7 +28,7 @@ from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
 from pgp_planner.pomcpow.hooks import RandomProposal
 from pgp_planner.pomcpow.rng import FastRng
-from pgp_world.fixtures import GOAL_CENTER, GOAL_SIZE, GOAL_TOP, SHELF_TOP
+from pgp_world.fixtures import support_height
 
 
 class FetchTokenRealiser:
@@ -81,10 +81,7 @@ class FetchTokenRealiser:
 def place_position(x: float, y: float, height: float, config: FetchConfig) -> np.ndarray:
     """Centre of an object of this height released at (x, y) on the surface below it:
     the goal top inside the goal square, else the shelf."""
-    half = GOAL_SIZE / 2
-    in_goal = abs(x - GOAL_CENTER[0]) <= half and abs(y - GOAL_CENTER[1]) <= half
-    surface = GOAL_TOP if in_goal else SHELF_TOP
-    return np.array([x, y, surface + height / 2 + config.place_drop])
+    return np.array([x, y, support_height(x, y) + height / 2 + config.place_drop])
 
 
 def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:

@@ -1,36 +1,43 @@
 """The transition is physical: sweeping through an occluder knocks it over (a failure),
-a proper PICK then PLACE on the goal succeeds, and rewards follow SPEC section 4."""
+a proper PICK then PLACE on the goal succeeds, a PICK's descent is guarded, and rewards
+follow SPEC section 4."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 
 from pgp_planner.domains.fetch import PICK, PLACE, FetchAction, FetchConfig, FetchDomain, FetchState
-from pgp_planner.domains.fetch.sampling import DOWN
+from pgp_planner.domains.fetch.sampling import DOWN, realise_place
+from pgp_planner.domains.fetch.transition import guard_depth
 from pgp_planner.pomcpow.rng import FastRng
+from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, SHELF_TOP
 
 
 def _sweep_through(domain: FetchDomain, state: FetchState, index: int) -> FetchAction:
-    """A PICK whose motion drags the cup through object index's top, front to back."""
+    """A PICK whose transfer path drags the cup through object index's top, front to
+    back, and ends high above it (the guarded descent stops at a touch: the drag is on
+    the path, not the descent)."""
     centre = state.objects[index].position
-    top = 0.03  # 1 cm below the top of an 8 cm box
+    top = 0.0  # half-way up an 8 cm box
     waypoints = [centre + np.array(v) for v in ([-0.1, 0.0, 0.2], [-0.1, 0.0, top],
-                                                [0.1, 0.0, top])]
+                                                [0.1, 0.0, top], [0.1, 0.0, 0.25])]
     joints = [state.joints]
     for point in waypoints:
         q = domain.world.inverse_kinematics(point, DOWN, seed=joints[-1])
         assert q is not None
         joints.append(q)
     return FetchAction(PICK, index, waypoints[-1], np.array([0.0, 0.0, 1.0]), np.zeros(3),
-                       0.0, joints[-1], np.array(joints[:-1]))
+                       0.0, joints[-1], np.array(joints))
 
 
 def test_dragging_through_an_occluder_knocks_it_over(domain: FetchDomain,
                                                      true_start: FetchState) -> None:
     action = _sweep_through(domain, true_start, 1)
     domain.show(true_start)
-    assert domain.planner.checker.path_collides(np.vstack([action.path, action.joint_goal]))
+    assert domain.planner.checker.path_collides(action.path)
     before = true_start.objects[1].position
     after, _, reward, terminal = domain.step(true_start, action, FastRng(0))
     assert terminal and after.failed and not after.succeeded
@@ -39,7 +46,7 @@ def test_dragging_through_an_occluder_knocks_it_over(domain: FetchDomain,
 
 
 def test_pick_then_place_at_the_goal_succeeds(true_start: FetchState) -> None:
-    domain = FetchDomain(FetchConfig(place_cabinet_probability=0.0))
+    domain = FetchDomain(FetchConfig(place_goal_probability=1.0))
     try:
         rng = FastRng(3)
         pick = domain.sample_pick(true_start, rng, 0)
@@ -60,7 +67,11 @@ def test_pick_then_place_at_the_goal_succeeds(true_start: FetchState) -> None:
         # A non-target on the goal is a failure.
         pick_box = domain.sample_pick(true_start, rng, 1)
         held_box, *_ = domain.step(true_start, pick_box, rng)
-        place_box = domain.sample_action(held_box, rng)
+        height = float(held_box.objects[1].size[2])  # the sampler keeps boxes off the goal
+        place_box = realise_place(domain.world, domain.planner, held_box, np.array(
+            [*GOAL_CENTER, GOAL_TOP + height / 2 + domain.config.place_drop]), 0.0,
+            domain.config, 0)
+        assert place_box is not None
         dropped, _, reward, terminal = domain.step(held_box, place_box, rng)
         assert terminal and dropped.failed and reward == domain.config.failure_reward
     finally:
@@ -101,3 +112,38 @@ def test_both_execution_modes_carry_the_target(execution: str,
                                        abs=0.01)
     finally:
         domain.close()
+
+
+def _raised(state: FetchState, index: int, dz: float) -> FetchState:
+    """state with object index dz higher (a particle that believes it taller)."""
+    objects = list(state.objects)
+    pose = objects[index]
+    objects[index] = dataclasses.replace(pose, position=pose.position + np.array([0, 0, dz]))
+    return dataclasses.replace(state, objects=tuple(objects))
+
+
+@pytest.mark.parametrize("guard_depth, grasped", [(0.08, True), (0.0, False)])
+def test_a_pick_planned_above_a_lower_top_descends_until_the_cup_touches(
+        true_start: FetchState, guard_depth: float, grasped: bool) -> None:
+    """A PICK chosen in a particle whose object's top is 4 cm higher than the state's (a
+    taller class) grasps the object when guarded, and misses without the guard."""
+    domain = FetchDomain(FetchConfig(guard_depth=guard_depth))
+    try:
+        rng = FastRng(4)
+        pick = domain.sample_pick(_raised(true_start, 0, 0.04), rng, 0)
+        assert pick is not None
+        after, observation, reward, terminal = domain.step(true_start, pick, rng)
+        assert (after.held == 0) == grasped and observation.grasp_contact == grasped
+        assert not terminal and reward == domain.config.step_reward
+    finally:
+        domain.close()
+
+
+def test_the_guard_stops_short_of_the_surface_below() -> None:
+    config = FetchConfig()
+    assert guard_depth(np.array([0.55, 0.0, SHELF_TOP + 0.5]), config) == config.guard_depth
+    assert guard_depth(np.array([0.55, 0.0, SHELF_TOP + 0.03]), config) == pytest.approx(
+        0.03 - config.guard_clearance)
+    assert guard_depth(np.array([*GOAL_CENTER, GOAL_TOP + 0.05]), config) == pytest.approx(
+        0.05 - config.guard_clearance)
+    assert guard_depth(np.array([0.55, 0.0, SHELF_TOP]), config) == 0.0

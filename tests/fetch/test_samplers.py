@@ -92,11 +92,25 @@ def test_places_land_in_their_regions_with_ik_and_free_paths(
                                      @ offset)
         assert np.allclose(released, action.place_position, atol=2e-3)
         _check_motion(domain, held, action)
-    assert "cabinet" in regions
+    assert regions == {"cabinet"}  # a non-target at the goal would fail the task
+
+
+def test_a_held_target_is_placed_at_the_goal_at_the_configured_share(
+        domain: FetchDomain, true_start: FetchState) -> None:
+    rng = FastRng(6)
+    target = [o.is_target for o in true_start.objects].index(True)
+    held, *_ = domain.step(true_start, domain.sample_pick(true_start, rng, target), rng)
+    assert held.held == target
+    half = domain.config.place_goal_half_extent
+    at_goal = [
+        all(abs(v - c) <= h + 1e-9 for v, c, h in zip(
+            domain.sample_action(held, rng).place_position[:2], GOAL_CENTER, half, strict=True))
+        for _ in range(20)]
+    assert 4 <= sum(at_goal) <= 16  # place_goal_probability 0.5 (binomial, 20 draws)
 
 
 def test_goal_only_places_reach_the_goal_table(true_start: FetchState) -> None:
-    domain = FetchDomain(FetchConfig(place_cabinet_probability=0.0))
+    domain = FetchDomain(FetchConfig(place_goal_probability=1.0))
     try:
         rng = FastRng(2)
         pick = domain.sample_pick(true_start, rng, 0)

@@ -52,10 +52,25 @@ class FetchConfig:
     last part of this descent)."""
     place_drop: float = 0.005
     """Release height (m) of the held object's bottom above the surface."""
+    guard_depth: float = 0.08
+    """A PICK's descent goes on at most this far (m) below the planned contact until the
+    cup touches an object, and stops there: a guarded move, as the executor probes on the
+    robot. A PICK chosen in one particle runs in all of them, and with unknown classes
+    they disagree on an object's height by up to 10 cm: without the guard a taller
+    particle's object was pushed down and a shorter one's missed."""
+    guard_clearance: float = 0.01
+    """... and never closer than this (m) to the surface below (the shortest class is
+    2.8 cm tall)."""
+    guard_checks: int = 8
+    """Contact tests per follow_step waypoint of a guarded descent (about 2 mm apart)."""
     pick_tries: int = 40
     """Rejection-sampling draws per PICK before the sampler gives up."""
     place_tries: int = 60
-    place_cabinet_probability: float = 0.8
+    place_goal_probability: float = 0.5
+    """Share of PLACE samples in the goal when the particle's held object is its target;
+    a held non-target is placed in the cabinet only (at the goal it is a failure). The
+    reference draws 20% goal samples whatever is held: with a few root children at 60
+    simulations, a held target then often had no goal PLACE to choose."""
     place_cabinet_center: tuple[float, float] = (0.55, 0.0)
     place_cabinet_half_extent: tuple[float, float] = (0.15, 0.25)
     place_goal_half_extent: tuple[float, float] = (0.07, 0.07)

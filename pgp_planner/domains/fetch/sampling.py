@@ -5,8 +5,9 @@ rim must all hit that object's upward face (normal cosine >= 0.95, within face_t
 of the point's height), i.e. the whole cup projects inside the face; then IK for the
 contact and the approach above it (same branch), a free descent and lift, and an OMPL
 motion to the approach.
-PLACE: a centre in the cabinet (80%) or the goal (20%) and a yaw change; the released
-object must be clear of everything, then the same IK / descent / motion checks.
+PLACE: a centre in the goal (place_goal_probability, when the held object is the
+particle's target) or else in the cabinet, and a yaw change; the released object must be
+clear of everything, then the same IK / descent / motion checks.
 Both assume the World shows the particle (scene.load_state) and leave its arm moved.
 """
 
@@ -69,7 +70,7 @@ def face_grid_from_centre(extent: float, size: int) -> tuple[tuple[float, float]
     return tuple(sorted(points, key=lambda f: f[0] ** 2 + f[1] ** 2))
 
 
-def _nearby_ik(world: World, tip: np.ndarray, orientation: np.ndarray,
+def nearby_ik(world: World, tip: np.ndarray, orientation: np.ndarray,
                seed: np.ndarray) -> np.ndarray | None:
     """IK on seed's branch: a straight joint move from seed keeps the tip near a line."""
     q = world.inverse_kinematics(tip, orientation, seed=seed)
@@ -86,7 +87,7 @@ def _motion(world: World, planner: MotionPlanner, state: FetchState, tip: np.nda
     if goal is None:
         return None
     above = tip + np.array([0.0, 0.0, config.approach_distance])
-    approach = _nearby_ik(world, above, orientation, goal)
+    approach = nearby_ik(world, above, orientation, goal)
     if approach is None:
         return None
     touching = (pick,) if pick >= 0 else ()
@@ -188,13 +189,15 @@ def _clear(world: World, index: int, config: FetchConfig) -> bool:
 def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
                  config: FetchConfig) -> FetchAction | None:
     """A PLACE of the held object passing every test, or None after config.place_tries."""
-    height = float(state.objects[state.held].size[2])
+    held = state.objects[state.held]
+    height = float(held.size[2])
+    goal_probability = config.place_goal_probability if held.is_target else 0.0
     for _ in range(config.place_tries):
-        if rng.random() < config.place_cabinet_probability:
+        if rng.random() < goal_probability:
+            center, half, surface = GOAL_CENTER, config.place_goal_half_extent, GOAL_TOP
+        else:
             center, half, surface = (config.place_cabinet_center,
                                      config.place_cabinet_half_extent, SHELF_TOP)
-        else:
-            center, half, surface = GOAL_CENTER, config.place_goal_half_extent, GOAL_TOP
         x = center[0] + _uniform(rng, -1.0, 1.0) * half[0]
         y = center[1] + _uniform(rng, -1.0, 1.0) * half[1]
         dyaw = _uniform(rng, -1.0, 1.0) * config.place_yaw_range

@@ -4,7 +4,9 @@ Kinematic execution sets the joints along the densified path with one physics st
 waypoint, so objects the arm sweeps through are pushed, knocked or dropped by the contact
 solver, then settles only until everything is at rest; dynamic execution tracks the path
 with position control and waits a fixed max_settle_steps, as the reference does
-(scripts/benchmark_fetch.py measures both). Outcome: failure when an object fell below
+(scripts/benchmark_fetch.py measures both). Either way a PICK's descent is guarded, as
+the executor's on the robot: it stops where the cup first touches an object, up to
+guard_depth below the planned contact. Outcome: failure when an object fell below
 the world's fallen height or toppled, a non-target rests on the goal, or the action was
 infeasible in this state; success when the unheld target rests on the goal.
 """
@@ -16,9 +18,10 @@ import itertools
 import numpy as np
 
 from pgp_planner.domains.fetch.config import FetchConfig
+from pgp_planner.domains.fetch.sampling import nearby_ik
 from pgp_planner.domains.fetch.scene import object_pose, object_speeds
 from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction, FetchState
-from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP
+from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, support_height
 from pgp_world.motion import densify
 from pgp_world.world import World
 
@@ -53,6 +56,45 @@ def _move(world: World, path: np.ndarray, config: FetchConfig) -> None:
         world.set_joint_positions(dense[-1])  # motor targets hold the arm while settling
 
 
+def guard_depth(contact: np.ndarray, config: FetchConfig) -> float:
+    """How far below a planned contact a guarded descent may go: guard_depth, but not
+    within guard_clearance of the surface below."""
+    floor = support_height(float(contact[0]), float(contact[1])) + config.guard_clearance
+    return max(0.0, min(config.guard_depth, float(contact[2]) - floor))
+
+
+def _guarded_descent(world: World, approach: np.ndarray, goal: np.ndarray,
+                     config: FetchConfig) -> np.ndarray:
+    """A PICK's descent from the approach through the planned contact and on, at most
+    guard_depth further, until the cup touches an object; the joints where it stopped.
+    Contact is tested guard_checks times per waypoint on the posed arm, before physics
+    responds (a physics step reacts to a contact ahead of the moving cup and pushes the
+    object away from it)."""
+    tip, orientation = world.tool_pose(goal)
+    depth = guard_depth(tip, config)
+    lower = None if depth <= 0.0 else nearby_ik(world, tip - np.array([0.0, 0.0, depth]),
+                                                orientation, goal)
+    path = np.stack([approach, goal] if lower is None else [approach, goal, lower])
+    dense = densify(path, config.follow_step)
+    rate = 1.0 / world.config.time_step
+    fractions = np.arange(1, config.guard_checks + 1) / config.guard_checks
+    for previous, q in itertools.pairwise(dense):
+        velocity = (q - previous) * rate
+        for fraction in fractions:
+            posed = previous + fraction * (q - previous)
+            world.pose_arm(posed, velocity)
+            if world.grasp_contact:
+                world.set_joint_positions(posed)
+                return posed
+        if config.execution == "kinematic":
+            world.step(1)
+        else:
+            world.command_joint_positions(q)
+            world.step(config.dynamic_steps_per_waypoint)
+    world.set_joint_positions(dense[-1])
+    return dense[-1]
+
+
 def _settle(world: World, config: FetchConfig) -> None:
     if config.execution != "kinematic":
         world.step(config.max_settle_steps)
@@ -74,12 +116,14 @@ def execute(world: World, state: FetchState, action: FetchAction,
     if np.max(np.abs(path[0] - state.joints)) > 1e-6:
         path = np.vstack([state.joints, path])
     _move(world, path, config)
-    _move(world, np.stack([path[-1], action.joint_goal]), config)
     if action.kind == PICK:
+        stopped = _guarded_descent(world, path[-1], action.joint_goal, config)
         world.suction_on()
     else:
+        stopped = action.joint_goal
+        _move(world, np.stack([path[-1], stopped]), config)
         world.suction_off()
-    _move(world, np.stack([action.joint_goal, path[-1]]), config)
+    _move(world, np.stack([stopped, path[-1]]), config)
     _settle(world, config)
     return read_state(world, state, config)
 
