@@ -34,9 +34,15 @@ class ExecutorConfig:
     frame's update once; a repeat only brings the belief again)."""
     seed: int = 0
     """Base seed of the planning calls (call i uses seed + i)."""
+    motion_planning_time_s: float = 3.0
+    """RRTConnect time limit of the executor's motions (the search's is 0.5 s): carrying
+    a long object from the cabinet to the goal takes it 0.6-0.8 s on the 2-core machine;
+    at 0.5 s the executor found no motion for 6 of 10 goal PLACEs the planner chose
+    (scene 4, target held), so the demo replanned until it chose a cabinet PLACE."""
 
     def __post_init__(self) -> None:
         for name in ("num_simulations", "max_steps", "plan_deadline_s", "planner_silence_s",
+                     "motion_planning_time_s",
                      "answer_timeout_s", "trajectory_timeout_s", "perception_timeout_s",
                      "belief_timeout_s", "update_resend_s"):
             if not getattr(self, name) > 0:

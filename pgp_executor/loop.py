@@ -28,6 +28,7 @@ from pgp_planner.domains.fetch.types import (
     FetchObservation,
     FetchState,
     ObjectPose,
+    describe,
 )
 from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_world.fixtures import GOAL_CENTER
@@ -115,10 +116,7 @@ class StepSummary:
 def step_line(step: StepSummary) -> str:
     """The one-line account of a step that the node logs and publishes (the demo prints
     it and captions its figure with the part before " value")."""
-    a = step.action
-    what = (f"PICK object {a.object_index}" if a.kind == PICK else
-            f"PLACE at ({a.place_position[0]:.2f}, {a.place_position[1]:.2f})")
-    return (f"step {step.step}: {what} value {step.value:.1f} planned in "
+    return (f"step {step.step}: {describe(step.action)} value {step.value:.1f} planned in "
             f"{step.planning_time_s:.1f} s, "
             f"{'ok' if step.act.success else 'failed: ' + step.act.error}; belief "
             f"{step.particles} particles, P(target in goal) "
@@ -220,9 +218,12 @@ class FetchLoop:
     def __init__(self, config: LoopConfig | None = None,
                  on_state: Callable[[State], None] = lambda _s: None,
                  on_step: Callable[[StepSummary], None] = lambda _s: None,
-                 canceled: Callable[[], bool] = lambda: False) -> None:
+                 canceled: Callable[[], bool] = lambda: False,
+                 on_retry: Callable[[str], None] = lambda _m: None) -> None:
         self.config = config or LoopConfig()
         self.on_state, self.on_step, self.canceled = on_state, on_step, canceled
+        self.on_retry = on_retry
+        """Told why a plan or an action that did not run is followed by a replan."""
 
     def run(self, robot: Robot) -> EpisodeResult:
         cfg = self.config
@@ -244,6 +245,8 @@ class FetchLoop:
                 failures += 1
                 if failures > cfg.max_failed_attempts or self.canceled():
                     return self._end(result, Outcome.TASK_FAILED, f"planning: {plan.error}")
+                self.on_retry(f"planning failed ({plan.error}); planning again (failure "
+                              f"{failures} of at most {cfg.max_failed_attempts})")
                 continue
             self.on_state(State.ACT)
             released = released_target_probability(belief, plan.action, cfg.goal_half_extent)
@@ -252,6 +255,9 @@ class FetchLoop:
                 failures += 1  # nothing happened: plan again from the same belief
                 if failures > cfg.max_failed_attempts:
                     return self._end(result, Outcome.TASK_FAILED, f"execution: {act.error}")
+                self.on_retry(f"{describe(plan.action)} (Q {plan.value:.1f}) did not run "
+                              f"({act.error}); planning again (failure {failures} of at "
+                              f"most {cfg.max_failed_attempts})")
                 continue
             # The action ran: a step of the horizon, whatever its outcome. A PICK that
             # found nothing under the cup is news for the belief (the grasp bit), not a

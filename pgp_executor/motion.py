@@ -176,17 +176,22 @@ class MotionPlanner:
                      timing.min_segment_s)
         return ExecutionPlan(realised, approach, lift, suction_on=realised.kind == PICK)
 
-    def lowered(self, joints: np.ndarray, depth: float) -> Segment | None:
+    def lowered(self, joints: np.ndarray, depth: float, picked: int) -> Segment | None:
         """A slow straight move of the cup `depth` metres further down from joints, for a
-        guarded descent when the estimated top face was higher than the real one."""
+        guarded descent when the estimated top face was higher than the real one; None
+        when it has no IK or the arm would hit anything but the picked object in the
+        scene estimate (the world shows it since plan()): a probe behind a box, reaching
+        over it, once lowered the forearm onto the box and knocked it off the shelf."""
         world = self.domain.world
         tip, orientation = world.tool_pose(joints)
         target = world.inverse_kinematics(tip - np.array([0.0, 0.0, depth]), orientation,
                                           seed=joints)
         if target is None:
             return None
-        return timed(np.stack([joints, target]), self.timing.contact_speed,
-                     self.timing.min_segment_s)
+        path = np.stack([joints, target])
+        if self.domain.planner.checker.path_collides(path, (picked,)):
+            return None
+        return timed(path, self.timing.contact_speed, self.timing.min_segment_s)
 
     def guarded_descent(self, action: FetchAction, touching: Callable[[], bool],
                         follow: Callable[[Segment], bool]) -> FetchAction:
@@ -202,7 +207,7 @@ class MotionPlanner:
         for _ in range(math.floor(depth / self.timing.probe_step + 1e-9)):
             if touching():
                 break
-            segment = self.lowered(joints, self.timing.probe_step)
+            segment = self.lowered(joints, self.timing.probe_step, action.object_index)
             if segment is None or not follow(segment):
                 break
             joints = segment.positions[-1]

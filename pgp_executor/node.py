@@ -27,12 +27,14 @@ from pgp_executor.loop import (
 )
 from pgp_executor.motion import MotionPlanner
 from pgp_executor.ros_robot import RobotUnavailable, RosRobot
+from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.plan_request import METHODS
 from pgp_ros.fetch_msgs import action_from_msg, action_to_msg
 from pgp_ros.params import declare_config
 from pgp_ros.spin import run_node
 from pgp_ros.time import to_seconds
 from pgp_ros.validation import JointLimits
+from pgp_world.motion import MotionConfig
 
 FETCH_CODES = {
     Outcome.SUCCESS: Fetch.Result.NONE,
@@ -57,7 +59,9 @@ class ExecutorNode(Node):
     def __init__(self) -> None:
         super().__init__("pgp_executor")
         self.config = declare_config(self, ExecutorConfig)
-        motion = MotionPlanner(scenario=self.config.scenario)
+        motion = MotionPlanner(
+            FetchConfig(motion=MotionConfig(planning_time_s=self.config.motion_planning_time_s)),
+            scenario=self.config.scenario)
         world = motion.domain.world
         limits = JointLimits(world.arm_joint_names, world.joint_lower, world.joint_upper)
         self.robot = RosRobot(self, self.config, motion, limits, ReentrantCallbackGroup())
@@ -140,7 +144,8 @@ class ExecutorNode(Node):
                     planning_time=step.planning_time_s))
 
             loop = FetchLoop(loop_config, on_state, on_step,
-                             canceled=lambda: goal_handle.is_cancel_requested)
+                             canceled=lambda: goal_handle.is_cancel_requested,
+                             on_retry=self.get_logger().warning)
             try:
                 episode = loop.run(robot)
             except RobotUnavailable as err:

@@ -27,7 +27,7 @@ from pgp_planner.pomcpow import (
     PlannerError,
     SearchStoppedError,
 )
-from pgp_planner.service import FetchPlanner, PlannerConfig, Progress
+from pgp_planner.service import FetchPlanner, PlannerConfig, Progress, root_summary
 from pgp_ros.fetch_msgs import action_to_msg
 from pgp_ros.goal_queue import GoalQueue
 from pgp_ros.params import declare_config
@@ -130,7 +130,8 @@ class PlannerNode(Node):
         stats.belief_nodes, stats.action_nodes = search.belief_nodes, search.action_nodes
         self.get_logger().info(
             f"planned {search.action.kind} with Q {search.value:.1f} after {search.simulations} "
-            f"simulations in {search.elapsed_s:.2f} s ({search.stop_reason})")
+            f"simulations in {search.elapsed_s:.2f} s ({search.stop_reason}); root: "
+            f"{root_summary(search)}")
         if search.stop_reason == "canceled":
             result.error_code, result.error_msg = Plan.Result.CANCELED, "canceled: best so far"
             goal_handle.canceled()

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
+from pgp_planner.domains.fetch.types import describe
 from pgp_planner.learning import hparams
 from pgp_planner.learning.fetch_guide import fetch_guide, load_fetch_networks
 from pgp_planner.learning.guide import NetworkGuide
@@ -70,6 +71,13 @@ class Progress:
     simulations: int
     best_action: object | None
     best_value: float
+
+
+def root_summary(result: SearchResult, count: int = 4) -> str:
+    """The most visited root children as "action Q/visits", for the planner's log: why
+    an action won (e.g. a goal PLACE that one failed simulation wrote off)."""
+    children = sorted(result.root_children, key=lambda c: -c.visits)[:count]
+    return ", ".join(f"{describe(c.action)} {c.q:.1f}/{c.visits}" for c in children)
 
 
 def progress_of(tree: SearchTree, simulations: int) -> Progress:

@@ -1,15 +1,20 @@
-"""Which first action does the planning service choose on a demo scene, hidden or revealed?
+"""Which action does the planning service choose on a demo scene: first (hidden or
+revealed), or with the target just grasped?
 
 Renders the unknown-class scene (World.reset seed --scene), perceives it and draws the
 demo's belief (32 particles) with the real perception and generator. With --revealed,
 the boxes are then moved aside (y = +-0.33) in the world and in every particle, and the
 particles are weighted by the filter's likelihood on the new image and resampled: the
-belief after a good information-gathering move. The planning service (the planner
+belief after a good information-gathering move. With --holding, one PICK of the target
+(drawn in the first particle whose target can be picked) is stepped in every particle
+and those that then hold their target are kept: the belief after grasping it, when a
+PLACE at the goal finishes the task. The planning service (the planner
 node's core) then plans --repeats times with different search seeds; each line is the
 chosen action and the most visited root children (action, Q, visits). Evaluation only:
 the scene's ground truth moves the boxes.
 
-python scripts/probe_fetch_decisions.py --scene 3 --revealed [--model models/fetch/pgp_unknown]
+python scripts/probe_fetch_decisions.py --scene 3 [--revealed | --holding]
+    [--model models/fetch/pgp_unknown]
     [--method pgp] [--simulations 60] [--prior-fraction 0] [--repeats 6]
 """
 
@@ -26,17 +31,20 @@ from pgp_belief.evaluate import evidence_from
 from pgp_belief.generator import BeliefGenerator, GeneratorConfig
 from pgp_belief.observation import foreground_cloud
 from pgp_belief.particle_filter import FilterConfig, ParticleFilter, systematic_resample
+from pgp_executor.loop import in_goal
 from pgp_executor.observation import planner_observation
 from pgp_perception.geometry import CameraModel
 from pgp_perception.pipeline import Perception, PerceptionConfig
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.observation import role_chamfer
-from pgp_planner.domains.fetch.types import FetchState
+from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
 from pgp_planner.plan_request import PlanRequest
 from pgp_planner.pomcpow import History, ParticleBelief
+from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.service import FetchPlanner, PlannerConfig
 from pgp_world.config import CameraConfig
+from pgp_world.fixtures import GOAL_SIZE
 from pgp_world.world import World
 
 
@@ -52,11 +60,39 @@ def moved_aside(state: FetchState, truth_xy: dict[int, np.ndarray],
     return dataclasses.replace(state, objects=tuple(objects))
 
 
+def target_grasped(domain: FetchDomain, particles: list[FetchState],
+                   history: History) -> tuple[list[FetchState], History]:
+    """The particles that hold their target after one PICK of it, and the history."""
+    rng = FastRng(0)
+    for state in particles:
+        pick = domain.sample_pick(state, rng, [o.is_target for o in state.objects].index(True))
+        if pick is not None:
+            break
+    else:
+        raise SystemExit("no particle's target can be picked")
+    held, observations = [], []
+    for state in particles:
+        after, observation, _, terminal = domain.step(state, pick, rng)
+        if not terminal and after.held >= 0 and after.objects[after.held].is_target:
+            held.append(after)
+            observations.append(observation)
+    if not held:
+        raise SystemExit("the PICK grasps the target in no particle")
+    return held, history.extended([pick], observations[:1])
+
+
+def action_name(action: FetchAction, target: int) -> str:
+    if action.kind == PICK:
+        return "PICK target" if action.object_index == target else "PICK box"
+    return "PLACE goal" if in_goal(action.place_position, GOAL_SIZE / 2) else "PLACE cabinet"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scene", type=int, default=3)
     parser.add_argument("--revealed", action="store_true")
+    parser.add_argument("--holding", action="store_true")
     parser.add_argument("--method", default="pgp")
     parser.add_argument("--model", default="models/fetch/pgp_unknown")
     parser.add_argument("--simulations", type=int, default=60)
@@ -102,17 +138,20 @@ def main() -> None:
     target = [o.is_target for o in particles[0].objects].index(True)
     planner = FetchPlanner(PlannerConfig(scenario="unknown_classes", model_pgp=args.model,
                                          prior_fraction=args.prior_fraction))
+    history = History([observation])
+    if args.holding:
+        particles, history = target_grasped(planner.domain, particles, history)
+        print(f"holding: {len(particles)} particles hold their target after the PICK")
     chosen: Counter[str] = Counter()
     for repeat in range(args.repeats):
-        result = planner.plan(PlanRequest(ParticleBelief(particles), History([observation]),
+        result = planner.plan(PlanRequest(ParticleBelief(particles), history,
                                           args.simulations, None, args.method, repeat))
-        name = ("PICK target" if result.action.object_index == target else "PICK box") \
-            if result.action.kind == "PICK" else "PLACE"
+        name = action_name(result.action, target)
         chosen[name] += 1
         children = sorted(result.root_children, key=lambda c: -c.visits)[:4]
         print(f"seed {repeat}: {name} (object {result.action.object_index}), Q "
               f"{result.value:.2f}, {result.elapsed_s:.1f} s; children "
-              + ", ".join(f"{c.action.kind} {c.action.object_index} {c.q:.1f}/{c.visits}"
+              + ", ".join(f"{action_name(c.action, target)} {c.q:.1f}/{c.visits}"
                           for c in children))
     print(dict(chosen))
     world.close()

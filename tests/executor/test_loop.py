@@ -19,7 +19,7 @@ from pgp_executor.loop import (
     target_in_goal_probability,
 )
 from pgp_executor.motion import Failure, MotionError, PlaceNudges, nudged_places
-from pgp_planner.domains.fetch.sampling import contact_on_top, release_tip, sample_pick
+from pgp_planner.domains.fetch.sampling import DOWN, contact_on_top, release_tip, sample_pick
 from pgp_planner.domains.fetch.scene import state_from_world
 from pgp_planner.domains.fetch.types import (
     PICK,
@@ -117,11 +117,13 @@ class FlakyPlanner(InProcessRobot):
 def test_a_failed_plan_leads_to_a_replan_not_a_crash():
     robot = FlakyPlanner(seed=3)
     try:
-        result = FetchLoop(LoopConfig(max_steps=8)).run(robot)
+        retries: list[str] = []
+        result = FetchLoop(LoopConfig(max_steps=8), on_retry=retries.append).run(robot)
     finally:
         robot.close()
     assert robot.plan_calls >= 2
     assert result.outcome is Outcome.SUCCESS, result.message
+    assert retries and "planning again" in retries[0]  # the node logs why it replans
 
 
 def test_repeated_plan_failures_end_the_episode_with_a_reason():
@@ -200,14 +202,16 @@ def test_grasps_that_find_nothing_are_steps_not_faults():
     assert len(result.steps) == 6 and not any(s.act.success for s in result.steps)
 
 
-def test_the_belief_hears_of_the_grasp_the_guarded_descent_really_made():
-    """The estimate puts box 1 1 cm too high: the cup probes down to the real top face,
-    and the action handed to the filter has the cup where it really touched."""
+@pytest.mark.parametrize("too_high", [0.01, 0.05])
+def test_the_belief_hears_of_the_grasp_the_guarded_descent_really_made(too_high: float):
+    """The estimate puts box 1 1 cm or 5 cm (a taller class) too high: the cup probes down
+    to the real top face, and the action handed to the filter has the cup where it really
+    touched."""
     robot = InProcessRobot(seed=3)
     try:
         truth = state_from_world(robot.sim.world)
         box = truth.objects[1]
-        up = np.array([0.0, 0.0, 0.01])
+        up = np.array([0.0, 0.0, too_high])
         raised = ObjectPose(box.class_name, box.is_target, box.position + up, box.yaw, box.size)
         estimate = FetchState((truth.objects[0], raised, *truth.objects[2:]), -1,
                               robot.sim.world.joint_positions())
@@ -227,6 +231,21 @@ def test_the_belief_hears_of_the_grasp_the_guarded_descent_really_made():
     assert executed.contact_point[2] < action.contact_point[2] - 0.005
     assert abs(executed.contact_point[2] - top) < 0.004
     np.testing.assert_allclose(executed.contact_point[:2], action.contact_point[:2], atol=2e-3)
+
+
+def test_a_probe_that_would_lower_the_arm_onto_another_object_is_not_made(robot,
+                                                                       start_estimate):
+    """Probes are straight moves down: one is refused where the arm would meet anything but
+    the object being picked in the scene estimate."""
+    motion = robot.motion
+    motion.domain.show(start_estimate)
+    box = start_estimate.objects[2]
+    above = np.array([*box.position[:2], box.position[2] + box.size[2] / 2 + 0.005])
+    world = motion.domain.world
+    joints = world.inverse_kinematics(above, DOWN, seed=start_estimate.joints)
+    assert joints is not None
+    assert motion.lowered(joints, 0.02, picked=1) is None
+    assert motion.lowered(joints, 0.02, picked=2) is not None
 
 
 def test_nudged_places_keep_to_their_side_of_the_goal_border():

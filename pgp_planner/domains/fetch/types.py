@@ -101,6 +101,13 @@ class FetchObservation:
         return np.asarray(observation_vector(self), dtype=dtype)
 
 
+def describe(action: FetchAction) -> str:
+    """A short human-readable name: "PICK object 2", "PLACE at (0.15, -0.20)"."""
+    if action.kind == PICK:
+        return f"PICK object {action.object_index}"
+    return f"PLACE at ({action.place_position[0]:.2f}, {action.place_position[1]:.2f})"
+
+
 def action_token(action: FetchAction) -> np.ndarray:
     """The 8-D token of an action (see the module docstring)."""
     if action.kind == PICK:
