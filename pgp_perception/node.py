@@ -6,8 +6,10 @@ Subscribes /camera/color/image_raw (rgb8), /camera/depth/image_raw (32FC1) and
 worker thread runs the core on the newest complete frame (frames that arrive while it
 works are dropped, never queued). Publishes /perception/detections and
 /perception/overlay; a rejected frame is logged and its reason published on
-/perception/errors, and the node keeps serving. The camera's extrinsic is a parameter
-(no tf2 here), by default the fixed pose pgp_world gives its camera.
+/perception/errors, and the node keeps serving. A frame that shows the same view as the
+last one perceived is answered with its detections (restamped) without a new run. The
+camera's extrinsic is a parameter (no tf2 here), by default the fixed pose pgp_world
+gives its camera.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header, String
 
+from pgp_perception.frame_change import FrameChangeConfig, same_view
 from pgp_perception.geometry import CameraModel
 from pgp_perception.messages import FrameRejected, detection_array, frame_arrays, overlay
 from pgp_perception.pipeline import Perception, PerceptionConfig
@@ -58,6 +61,20 @@ class PerceptionNodeConfig:
     """Frames processed per second at most (0: as fast as they come). Perception takes a
     core while it runs; on a small machine a cap leaves the planner its share (the demo
     uses 1 Hz: the executor waits for the detections of a frame taken after its action)."""
+    reuse_unchanged_frames: bool = True
+    """A frame that shows what the last perceived one showed (frame_change.same_view,
+    parameters change.*) gets that frame's detections, restamped, instead of a new run:
+    a robot standing still while it plans leaves the planner the core."""
+
+
+@dataclass(frozen=True)
+class _Perceived:
+    """The last frame perceived and what was published for it."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    detections: DetectionArray
+    overlay: Image
 
 
 @dataclass(frozen=True)
@@ -79,6 +96,8 @@ class PerceptionNode(Node):
         super().__init__("pgp_perception")
         self.core_config = declare_config(self, PerceptionConfig)
         self.config = declare_config(self, PerceptionNodeConfig)
+        self.change_config = declare_config(self, FrameChangeConfig, prefix="change.")
+        self._last: _Perceived | None = None
         self.perception = Perception.load(self.core_config)
         c = self.config
         self._position = np.array([c.camera_x, c.camera_y, c.camera_z])
@@ -158,6 +177,19 @@ class PerceptionNode(Node):
                 self._stop.wait(max(0.0, period - (time.monotonic() - started)))
 
     def _process(self, frame: _Frame) -> None:
+        last = self._last
+        if (self.config.reuse_unchanged_frames and last is not None
+                and same_view(frame.rgb, frame.depth, last.rgb, last.depth,
+                              self.change_config)):
+            self.detections_pub.publish(DetectionArray(
+                header=Header(stamp=frame.header.stamp, frame_id=last.detections.header.frame_id),
+                detections=last.detections.detections))
+            self.overlay_pub.publish(Image(
+                header=Header(stamp=frame.header.stamp, frame_id=last.overlay.header.frame_id),
+                height=last.overlay.height, width=last.overlay.width,
+                encoding=last.overlay.encoding, is_bigendian=last.overlay.is_bigendian,
+                step=last.overlay.step, data=last.overlay.data))
+            return
         camera = CameraModel.from_pose(frame.intrinsics, self._position, self._quaternion)
         # Seeded per frame (node seed + stamp): the same frame gives the same detections
         # and pose samples however many frames came before. Dropout draws from torch's
@@ -167,9 +199,12 @@ class PerceptionNode(Node):
         objects = self.perception.perceive(frame.rgb, frame.depth, camera,
                                            np.random.default_rng(numpy_seed))
         header = Header(stamp=frame.header.stamp, frame_id=self.config.world_frame)
-        self.detections_pub.publish(detection_array(objects, header))
-        self.overlay_pub.publish(numpy_to_image(overlay(frame.rgb, objects), "rgb8",
-                                                frame.header.stamp, frame.header.frame_id))
+        detections = detection_array(objects, header)
+        image = numpy_to_image(overlay(frame.rgb, objects), "rgb8", frame.header.stamp,
+                               frame.header.frame_id)
+        self.detections_pub.publish(detections)
+        self.overlay_pub.publish(image)
+        self._last = _Perceived(frame.rgb, frame.depth, detections, image)
 
     def destroy_node(self) -> None:
         self._stop.set()

@@ -89,6 +89,23 @@ def test_the_rate_cap_spaces_processed_frames(ros_client, topics):
     assert gaps.mean() >= 0.9, gaps
 
 
+def test_frames_of_a_still_scene_get_the_detections_of_the_first(ros_client, topics):
+    """The robot stands still: later frames are answered with the detections perceived
+    for an earlier one, restamped (a new run would draw other pose samples: dropout and
+    pose draws are seeded by the stamp)."""
+    got: list[DetectionArray] = []
+    sub = ros_client.node.create_subscription(
+        DetectionArray, "/perception/detections", got.append, 10)
+    wait_for(lambda: len(got) >= 3, 40.0, "three detection messages")
+    ros_client.node.destroy_subscription(sub)
+    stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in got[:3]}
+    assert len(stamps) == 3
+    first, *later = got[:3]
+    for msg in later:
+        assert [d.hypothesis.pose_samples for d in msg.detections] == [
+            d.hypothesis.pose_samples for d in first.detections]
+
+
 def _frame(client: RosClient, rgb_encoding: str, depth_shape: tuple[int, int], sec: int):
     stamp = Time(sec=sec, nanosec=0)
     rgb = numpy_to_image(np.zeros((240, 320, 3), np.uint8), rgb_encoding, stamp, "camera")
