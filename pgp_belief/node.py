@@ -218,6 +218,10 @@ class BeliefNode(Node):
             f"update for frame {stamp.sec}.{stamp.nanosec:09d}: {len(self._particles)} "
             f"particles in {time.monotonic() - start:.2f} s"
             f"{', reinvigorated' if result.reinvigorated else ''}")
+        if result.contradicted:
+            self.get_logger().warning(
+                "no particle agreed with the observation and perception gave no fresh ones: "
+                "kept the propagated particles that best explain the image")
 
     def destroy_node(self) -> None:
         self._jobs.put(None)

@@ -90,6 +90,9 @@ class FilterResult:
     reinvigorated: bool
     log_likelihoods: np.ndarray
     """Of the propagated particles, before resampling."""
+    contradicted: bool = False
+    """No particle agreed with the observation and perception offered no fresh ones: the
+    particles are the propagated ones that best explain the image alone."""
 
 
 def _without_held(evidence: Sequence[ObjectEvidence], held_position: np.ndarray,
@@ -201,10 +204,23 @@ class ParticleFilter:
                 fresh = []
             deprived = bool(fresh)
         if not states:
-            raise BeliefGenerationError("no particle agrees with the observation and "
-                                        "perception gave none")
+            return self._best_image_explanations(moved, distances, np.asarray(logs), rng)
         return FilterResult(states, np.full(len(states), 1.0 / len(states)), deprived,
                             np.asarray(logs))
+
+    def _best_image_explanations(self, moved: list[FetchState], distances: list[float],
+                                 logs: np.ndarray, rng: np.random.Generator) -> FilterResult:
+        """The last resort when every particle contradicts the grasp bit or has failed and
+        perception shows nothing to regenerate from (a target that slid off the goal's
+        edge out of view, say): the propagated particles resampled by the Chamfer term
+        alone. Refusing the update instead left the executor waiting for a belief that
+        never came until its deadline ended the episode."""
+        chamfer = -np.square(np.asarray(distances)) / (2 * self.config.chamfer_sigma**2)
+        w = np.exp(chamfer - chamfer.max())
+        kept = systematic_resample(w / w.sum(), len(moved), rng)
+        states = [moved[i] for i in kept]
+        return FilterResult(states, np.full(len(states), 1.0 / len(states)), False, logs,
+                            contradicted=True)
 
     def consistent_with_miss(self, states: Sequence[FetchState], action: ExecutedAction,
                              rng: np.random.Generator) -> list[FetchState]:

@@ -40,6 +40,11 @@ class POMCPOWOptions:
     children; or "visits", the most visited (ties by Q), robust where the budget is
     small: a child seen once was scored only in the particle it was sampled from."""
 
+    root_proposal_tries: int = 8
+    """Proposals (each from a particle drawn anew) before a root without actions gives
+    up: one particle may admit no action at all (a fresh particle whose held object has
+    no clear release pose), while others do."""
+
     proposal_particle: str = "simulated"
     """The state a new action is proposed from: "simulated", the particle the simulation
     carries (the usual POMCPOW); or "independent", another particle drawn from the same
@@ -52,8 +57,8 @@ class POMCPOWOptions:
         if self.proposal_particle not in ("simulated", "independent"):
             raise ValueError(f"proposal_particle must be 'simulated' or 'independent', got "
                              f"{self.proposal_particle!r}")
-        if self.check_every < 1 or self.wave_size < 1:
-            raise ValueError("check_every and wave_size must be >= 1")
+        if self.check_every < 1 or self.wave_size < 1 or self.root_proposal_tries < 1:
+            raise ValueError("check_every, wave_size and root_proposal_tries must be >= 1")
         if not 0.0 < self.discount <= 1.0:
             raise ValueError("discount must be in (0, 1]")
         if self.final_selection not in ("q", "visits"):

@@ -242,15 +242,20 @@ class POMCPOW:
         visits = int(tree.b_visits[h])
         children = tree.b_children[h]
         if len(children) <= opts.k_action * visits ** opts.alpha_action:
-            if opts.proposal_particle == "independent":
-                state = self._belief_particle(tree, h, rng)
-            action = self.proposal.propose(tree, h, state, rng)
-            if action is not None:
-                tree.add_action(h, action)
-            elif not children:
-                if h == ROOT:
-                    raise NoFeasibleActionError("the proposal gave no action at the root")
-                return -1
+            tries = opts.root_proposal_tries if h == ROOT and not children else 1
+            for attempt in range(tries):
+                if opts.proposal_particle == "independent" or attempt > 0:
+                    state = self._belief_particle(tree, h, rng)
+                action = self.proposal.propose(tree, h, state, rng)
+                if action is not None:
+                    tree.add_action(h, action)
+                    break
+            else:
+                if not children:
+                    if h == ROOT:
+                        raise NoFeasibleActionError(
+                            f"the proposal gave no action at the root in {tries} particles")
+                    return -1
         child_visits = tree.a_visits[children]
         unvisited = np.flatnonzero(child_visits == 0)
         if len(unvisited):

@@ -290,3 +290,19 @@ def test_fresh_particles_after_a_blind_miss_keep_the_target_away_from_the_cup(se
     assert result.reinvigorated and len(result.particles) == n
     distinct = list({id(s): s for s in result.particles}.values())
     assert filt.consistent_with_miss(distinct, blind, np.random.default_rng(1)) == distinct
+
+
+def test_an_observation_no_particle_explains_still_gives_a_belief(setting):
+    """Every particle holds the picked box but the cup reports no contact, and perception
+    offers nothing to regenerate from: the update keeps the propagated particles that
+    best explain the image (flagged), instead of refusing and leaving the executor
+    without a belief."""
+    filt, particles, _, executed, frame, _ = setting
+    contradicting = dataclasses.replace(frame, grasp_contact=False)
+    result = filt.update(particles, np.full(len(particles), 1 / len(particles)), executed,
+                         contradicting, [], np.random.default_rng(1))
+    assert result.contradicted and not result.reinvigorated
+    assert not np.isfinite(result.log_likelihoods).any()
+    assert len(result.particles) == len(particles)
+    assert result.weights.sum() == pytest.approx(1.0)
+    assert all(state.held == 0 for state in result.particles)  # what the physics says

@@ -155,6 +155,35 @@ def test_no_action_at_the_root_is_a_typed_error():
         planner.search(ParticleBelief(["start"]))
 
 
+class ActionsInSomeParticles:
+    """Light-dark's random proposal, but no action from particles with x < 1.2: those
+    particles admit no action, as a fetch particle whose held object fits nowhere."""
+
+    def __init__(self, domain: LightDark) -> None:
+        self.domain, self.calls = domain, 0
+
+    def propose(self, tree, belief_node, state, rng):
+        self.calls += 1
+        return None if state[0] < 1.2 else self.domain.sample_action(state, rng)
+
+
+def test_a_root_tries_other_particles_before_it_gives_up():
+    domain = _far_goal_room()
+    proposal = ActionsInSomeParticles(domain)
+    belief = ParticleBelief([(1.0, 4.0)] * 15 + [(1.5, 4.0)] * 5)
+    result = POMCPOW(domain, POMCPOWOptions(num_simulations=20, seed=0),
+                     proposal=proposal).search(belief)
+    assert result.root_children
+    with pytest.raises(NoFeasibleActionError):  # one try: this seed's first particle fails
+        POMCPOW(domain, POMCPOWOptions(num_simulations=20, seed=0, root_proposal_tries=1),
+                proposal=ActionsInSomeParticles(domain)).search(belief)
+    stuck = ActionsInSomeParticles(domain)
+    with pytest.raises(NoFeasibleActionError, match="in 8 particles"):
+        POMCPOW(domain, POMCPOWOptions(num_simulations=20, seed=0),
+                proposal=stuck).search(ParticleBelief([(1.0, 4.0)] * 20))
+    assert stuck.calls == 8
+
+
 def test_non_finite_leaf_values_are_rejected():
     planner = POMCPOW(_far_goal_room(), evaluator=ConstantEvaluator(math.nan))
     with pytest.raises(NonFiniteValueError):
