@@ -43,6 +43,7 @@ from pgp_belief.messages import (
     markers,
     observed_frame,
 )
+from pgp_belief.parallel_draws import ParallelBeliefGenerator
 from pgp_belief.particle_filter import FilterConfig, ParticleFilter
 from pgp_perception.geometry import CameraModel
 from pgp_planner.domains.fetch.domain import FetchDomain
@@ -66,10 +67,14 @@ class BeliefNodeConfig:
     red_margin: float = 40.0
     seed: int = 0
     """With the input's stamp, fixes the draws of a generation or update (see _rng)."""
+    generator_workers: int = 2
+    """Processes that draw a belief's particles (pgp_belief/parallel_draws.py); 1 draws
+    in the node's own process. The graph waits while a belief is made, so the second
+    core of a small machine is free then."""
 
     def __post_init__(self) -> None:
-        if min(self.n_particles, self.n_shape, self.n_pose) < 1:
-            raise ValueError("n_particles, n_shape and n_pose must be >= 1")
+        if min(self.n_particles, self.n_shape, self.n_pose, self.generator_workers) < 1:
+            raise ValueError("n_particles, n_shape, n_pose and generator_workers must be >= 1")
         if self.chamfer_sigma <= 0:
             raise ValueError("chamfer_sigma must be > 0")
 
@@ -82,9 +87,12 @@ class BeliefNode(Node):
     def __init__(self) -> None:
         super().__init__("pgp_belief")
         self.config = c = declare_config(self, BeliefNodeConfig)
-        self.generator = BeliefGenerator(
-            FetchDomain(scenario="unknown_classes"),
-            GeneratorConfig(n_shape=c.n_shape, n_pose=c.n_pose, n_particles=c.n_particles))
+        domain = FetchDomain(scenario="unknown_classes")
+        generator_config = GeneratorConfig(n_shape=c.n_shape, n_pose=c.n_pose,
+                                           n_particles=c.n_particles)
+        self.generator = (
+            ParallelBeliefGenerator(domain, generator_config, c.generator_workers)
+            if c.generator_workers > 1 else BeliefGenerator(domain, generator_config))
         self._filter_config = FilterConfig(chamfer_sigma=c.chamfer_sigma)
         self._particles: list[FetchState] = []
         self._weights = np.zeros(0)
@@ -226,6 +234,8 @@ class BeliefNode(Node):
     def destroy_node(self) -> None:
         self._jobs.put(None)
         self._worker.join(timeout=10.0)
+        if isinstance(self.generator, ParallelBeliefGenerator):
+            self.generator.close()
         super().destroy_node()
 
 

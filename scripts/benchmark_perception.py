@@ -6,6 +6,7 @@ unknown-class scenes (`World.reset("unknown_classes", seed)`), as the nodes run 
 median / p90 per stage and the process's peak resident memory.
 
 python scripts/benchmark_perception.py [--frames 20] [--particles 100] [--threads 2]
+    [--workers 2]   (belief draws in 2 processes, as the belief node makes them)
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import torch
 
 from pgp_belief.evaluate import evidence_from
 from pgp_belief.generator import BeliefGenerationError, BeliefGenerator, GeneratorConfig
+from pgp_belief.parallel_draws import ParallelBeliefGenerator
 from pgp_perception.geometry import CameraModel
 from pgp_perception.pipeline import Perception, PerceptionConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
@@ -34,12 +36,16 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--no-refine", action="store_true")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes drawing belief particles (the belief node: 2)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     perception = Perception.load(PerceptionConfig(mc_samples=args.mc_samples,
                                                   refine_poses=not args.no_refine))
-    generator = BeliefGenerator(FetchDomain(scenario="unknown_classes"),
-                                GeneratorConfig(n_particles=args.particles))
+    domain, config = FetchDomain(scenario="unknown_classes"), GeneratorConfig(
+        n_particles=args.particles)
+    generator = (ParallelBeliefGenerator(domain, config, args.workers) if args.workers > 1
+                 else BeliefGenerator(domain, config))
     camera_config = CameraConfig()
     camera = CameraModel.from_world_camera(camera_config)
     world = World()
@@ -65,14 +71,19 @@ def main() -> None:
                 times["frame"].append(end - start)
     finally:
         world.close()
+        if isinstance(generator, ParallelBeliefGenerator):
+            generator.close()
     print(f"{args.frames} frames, {args.mc_samples} MC passes, {args.particles} particles, "
-          f"refine={'off' if args.no_refine else 'on'}, {args.threads} torch threads")
+          f"refine={'off' if args.no_refine else 'on'}, {args.threads} torch threads, "
+          f"{args.workers} belief worker process(es)")
     for stage, values in times.items():
         print(f"{stage:>10}: median {np.median(values):.3f} s, p90 "
               f"{np.percentile(values, 90):.3f} s, max {np.max(values):.3f} s")
     print(f"belief generation failures: {failures}")
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak resident memory: {peak_mb:.0f} MB")
+    workers_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    print(f"peak resident memory: {peak_mb:.0f} MB"
+          + (f" (+ the largest worker's {workers_mb:.0f} MB)" if args.workers > 1 else ""))
 
 
 if __name__ == "__main__":
