@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+import os
+import threading
+import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
@@ -29,7 +32,17 @@ _WORKER: BeliefGenerator | None = None
 
 def _start_worker(fetch_config: FetchConfig, scenario: str, config: GeneratorConfig) -> None:
     global _WORKER
+    # Watch first: the owner may be killed while this worker still imports and builds.
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
     _WORKER = BeliefGenerator(FetchDomain(fetch_config, scenario=scenario), config)
+
+
+def _exit_with_parent(parent: int) -> None:
+    """A worker whose node was killed (SIGKILL leaves no time to close the pool) would
+    wait for work forever: it ends itself once it has a new parent."""
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(0)
 
 
 def _draw(evidence: Sequence[ObjectEvidence], seed: int, joints: np.ndarray | None,

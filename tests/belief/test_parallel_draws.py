@@ -3,6 +3,12 @@ processes, fixed by the caller's seed."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 
@@ -59,3 +65,50 @@ def test_a_shortfall_over_all_workers_is_an_error(setting) -> None:
         generator.generate(no_poses, np.random.default_rng(0))
     with pytest.raises(ValueError):
         ParallelBeliefGenerator(generator.domain, workers=1)
+
+
+_KILLED_OWNER = """
+import sys, time
+from pgp_belief.parallel_draws import ParallelBeliefGenerator
+from pgp_planner.domains.fetch.domain import FetchDomain
+if __name__ == "__main__":
+    generator = ParallelBeliefGenerator(FetchDomain(scenario="unknown_classes"))
+    print("ready", flush=True)
+    time.sleep(120)
+"""
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "--ppid", str(pid), "-o", "pid="], capture_output=True,
+                         text=True, check=False).stdout
+    return [int(p) for p in out.split()]
+
+
+def _running(pid: int) -> bool:
+    """Alive and not a zombie (an ended orphan waits for whoever adopted it to reap it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_workers_end_when_their_owner_is_killed(tmp_path) -> None:
+    """SIGKILL leaves the owner no time to close the pool: the workers end themselves."""
+    script = tmp_path / "owner.py"
+    script.write_text(_KILLED_OWNER)
+    owner = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert owner.stdout is not None and "ready" in owner.stdout.readline()
+        workers = _children(owner.pid)
+        assert len(workers) >= 2
+    finally:
+        owner.send_signal(signal.SIGKILL)
+        owner.wait()
+    deadline = time.monotonic() + 15.0
+    while any(_running(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    alive = [w for w in workers if _running(w)]
+    for w in alive:
+        os.kill(w, signal.SIGKILL)
+    assert not alive
