@@ -204,17 +204,26 @@ class ParticleFilter:
                 fresh = []
             deprived = bool(fresh)
         if not states:
-            return self._best_image_explanations(moved, distances, np.asarray(logs), rng)
+            open_ = [i for i, state in enumerate(moved) if not state.terminal]
+            if not open_:
+                raise BeliefGenerationError(
+                    "no particle agrees with the observation, perception gave none, and "
+                    "every propagated particle ended the task")
+            return self._best_image_explanations(
+                [moved[i] for i in open_], [distances[i] for i in open_], np.asarray(logs),
+                rng)
         return FilterResult(states, np.full(len(states), 1.0 / len(states)), deprived,
                             np.asarray(logs))
 
     def _best_image_explanations(self, moved: list[FetchState], distances: list[float],
                                  logs: np.ndarray, rng: np.random.Generator) -> FilterResult:
-        """The last resort when every particle contradicts the grasp bit or has failed and
-        perception shows nothing to regenerate from (a target that slid off the goal's
-        edge out of view, say): the propagated particles resampled by the Chamfer term
-        alone. Refusing the update instead left the executor waiting for a belief that
-        never came until its deadline ended the episode."""
+        """The last resort when every particle contradicts the grasp bit and perception
+        shows nothing to regenerate from: the propagated particles (those that did not
+        end the task: a target the physics put on the goal is no explanation of a
+        camera that cannot see the goal, and kept, it let the executor claim a success
+        that never happened) resampled by the Chamfer term alone. Refusing the update
+        instead leaves the executor waiting for a belief until its deadline ends the
+        episode."""
         chamfer = -np.square(np.asarray(distances)) / (2 * self.config.chamfer_sigma**2)
         w = np.exp(chamfer - chamfer.max())
         kept = systematic_resample(w / w.sum(), len(moved), rng)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from pgp_belief.generator import BeliefGenerator, GeneratorConfig
+from pgp_belief.generator import BeliefGenerationError, BeliefGenerator, GeneratorConfig
 from pgp_belief.particle_filter import (
     ExecutedAction,
     FilterConfig,
@@ -21,7 +21,7 @@ from pgp_perception.geometry import CameraModel
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.sampling import DOWN, sample_pick
 from pgp_planner.domains.fetch.scene import state_from_world
-from pgp_planner.domains.fetch.types import PICK, FetchState, ObjectPose
+from pgp_planner.domains.fetch.types import PICK, PLACE, FetchState, ObjectPose
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.config import CameraConfig
 from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP
@@ -306,3 +306,16 @@ def test_an_observation_no_particle_explains_still_gives_a_belief(setting):
     assert len(result.particles) == len(particles)
     assert result.weights.sum() == pytest.approx(1.0)
     assert all(state.held == 0 for state in result.particles)  # what the physics says
+
+
+def test_the_last_resort_keeps_no_particle_that_ended_the_task(setting):
+    """A PLACE replayed in particles that hold nothing fails in every one of them (the
+    task has ended there): those are no explanation to keep, and the update is refused
+    as before rather than handing on a belief of ended tasks."""
+    filt, particles, _, executed, frame, _ = setting
+    place = dataclasses.replace(executed, kind=PLACE, place_position=np.array(
+        [*GOAL_CENTER, GOAL_TOP + 0.05]))
+    with pytest.raises(BeliefGenerationError, match="ended the task"):
+        filt.update(particles, np.full(len(particles), 1 / len(particles)), place,
+                    dataclasses.replace(frame, grasp_contact=False), [],
+                    np.random.default_rng(1))
