@@ -180,8 +180,9 @@ class MotionPlanner:
         """A slow straight move of the cup `depth` metres further down from joints, for a
         guarded descent when the estimated top face was higher than the real one; None
         when it has no IK or the arm would hit anything but the picked object in the
-        scene estimate (the world shows it since plan()): a probe behind a box, reaching
-        over it, once lowered the forearm onto the box and knocked it off the shelf."""
+        scene estimate (the world shows it since plan()). Probes were unchecked before;
+        in one demo episode a blind PICK behind a box that probed to its limit ended with
+        that box off the shelf."""
         world = self.domain.world
         tip, orientation = world.tool_pose(joints)
         target = world.inverse_kinematics(tip - np.array([0.0, 0.0, depth]), orientation,
@@ -196,11 +197,10 @@ class MotionPlanner:
     def guarded_descent(self, action: FetchAction, touching: Callable[[], bool],
                         follow: Callable[[Segment], bool]) -> FetchAction:
         """Probe further down from the planned contact while the cup touches nothing
-        (perception puts top faces ~1 cm off, and a hidden object's class, so its height,
-        is uncertain); the PICK as executed: joint_goal and
-        contact_point where the cup stopped, so the belief's filter replays the grasp the
-        cup really made (a probe can land on another, lower object) instead of the
-        planned one."""
+        (perception puts top faces ~1 cm off, and a hidden object's class, so its
+        height, is uncertain); the PICK as executed: joint_goal and contact_point where
+        the cup stopped, so the belief's filter replays the grasp the cup really made (a
+        probe can land on another, lower object) instead of the planned one."""
         joints = action.joint_goal
         tip, _ = self.domain.world.tool_pose(joints)
         depth = guard_depth(tip, self.domain.config)
