@@ -1,7 +1,7 @@
 """Whether a camera frame shows the same scene as the last one perceived.
 
 A robot that stands still while it plans keeps sending the same picture; perceiving it
-again takes most of a core on a small machine (the planner's share) and tells nothing
+again takes over half a core on a small machine (the planner's share) and tells nothing
 new. Frames are compared pixel by pixel: the scene is unchanged when almost no pixel's
 depth or colour moved beyond sensor-noise tolerances.
 """

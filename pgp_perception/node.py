@@ -14,6 +14,7 @@ gives its camera.
 
 from __future__ import annotations
 
+import copy
 import threading
 import time
 from dataclasses import dataclass
@@ -85,6 +86,13 @@ class _Frame:
     depth: np.ndarray
     intrinsics: CameraIntrinsics
     header: Header
+
+
+def _restamped(msg, stamp):
+    """A shallow copy of a stamped message with a new stamp (same frame_id)."""
+    out = copy.copy(msg)
+    out.header = Header(stamp=stamp, frame_id=msg.header.frame_id)
+    return out
 
 
 def _stamp_key(header: Header) -> int:
@@ -181,14 +189,8 @@ class PerceptionNode(Node):
         if (self.config.reuse_unchanged_frames and last is not None
                 and same_view(frame.rgb, frame.depth, last.rgb, last.depth,
                               self.change_config)):
-            self.detections_pub.publish(DetectionArray(
-                header=Header(stamp=frame.header.stamp, frame_id=last.detections.header.frame_id),
-                detections=last.detections.detections))
-            self.overlay_pub.publish(Image(
-                header=Header(stamp=frame.header.stamp, frame_id=last.overlay.header.frame_id),
-                height=last.overlay.height, width=last.overlay.width,
-                encoding=last.overlay.encoding, is_bigendian=last.overlay.is_bigendian,
-                step=last.overlay.step, data=last.overlay.data))
+            self.detections_pub.publish(_restamped(last.detections, frame.header.stamp))
+            self.overlay_pub.publish(_restamped(last.overlay, frame.header.stamp))
             return
         camera = CameraModel.from_pose(frame.intrinsics, self._position, self._quaternion)
         # Seeded per frame (node seed + stamp): the same frame gives the same detections
