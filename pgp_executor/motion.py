@@ -176,6 +176,17 @@ class MotionPlanner:
                      timing.min_segment_s)
         return ExecutionPlan(realised, approach, lift, suction_on=realised.kind == PICK)
 
+    def timed_back_off(self, path: np.ndarray) -> Segment:
+        """Times for a back-off path (execution.back_off_path): the first leg, off what
+        blocked the arm, at the contact speed; the rest, the way the arm came, at the
+        transfer speed."""
+        timing = self.timing
+        first = timed(path[:2], timing.contact_speed, timing.min_segment_s)
+        if len(path) == 2:
+            return first
+        rest = timed(path[1:], timing.max_joint_speed, timing.min_segment_s)
+        return Segment(path, np.concatenate([first.times, first.times[-1] + rest.times[1:]]))
+
     def lowered(self, joints: np.ndarray, depth: float, picked: int) -> Segment | None:
         """A slow straight move of the cup `depth` metres further down from joints, for a
         guarded descent when the estimated top face was higher than the real one; None
@@ -211,10 +222,14 @@ class MotionPlanner:
             if segment is None or not follow(segment):
                 break
             joints = segment.positions[-1]
-        if joints is action.joint_goal:
-            return action
+        return action if joints is action.joint_goal else self.stopped_at(action, joints)
+
+    def stopped_at(self, action: FetchAction, joints: np.ndarray) -> FetchAction:
+        """The PICK as made with the cup stopped at joints (above or below the planned
+        contact): the belief's filter replays the grasp the cup really made."""
         tip, _ = self.domain.world.tool_pose(joints)
-        return dataclasses.replace(action, contact_point=tip, joint_goal=joints)
+        return dataclasses.replace(action, contact_point=tip,
+                                   joint_goal=np.asarray(joints, dtype=float))
 
     def _realise(self, state: FetchState, action: FetchAction, seed: int) -> FetchAction:
         domain = self.domain

@@ -22,8 +22,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from pgp_executor.action_client import RaceFreeActionClient
 from pgp_executor.config import ExecutorConfig
+from pgp_executor.execution import run_action
 from pgp_executor.loop import ActOutcome, PlanOutcome
-from pgp_executor.motion import MotionError, MotionPlanner, Segment
+from pgp_executor.motion import MotionPlanner, Segment
 from pgp_executor.observation import planner_observation
 from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
 from pgp_planner.pomcpow import History, ParticleBelief
@@ -259,34 +260,23 @@ class RosRobot:
 
     def act(self, action: FetchAction, estimate: FetchState,
             stage: Callable[[str, float], None] = lambda _s, _p: None) -> ActOutcome:
-        """Plan the motion in the estimate at the real joints, then run it."""
-        estimate = FetchState(estimate.objects, estimate.held, self.joints())
-        try:
-            plan = self.motion.plan(estimate, action, seed=self.config.seed)
-        except MotionError as err:
-            return ActOutcome(False, self._contact(), str(err), moved=False)
-        self._executed = plan.action  # what the arm really does, for the belief update
-        stage("approach", 0.1)
-        ok, why = self._follow(plan.approach)
-        if not ok:
-            return ActOutcome(False, self._contact(), f"approach: {why}")
-        if plan.suction_on:
-            self._executed = self.motion.guarded_descent(
-                plan.action, lambda: self._fresh_suction().grasp_contact,
-                lambda segment: self._follow(segment)[0])
-        stage("suction", 0.5)
-        response = self._future(self.suction.call_async(SetSuction.Request(enable=plan.suction_on)),
+        """Plan the motion in the estimate at the real joints, then run it
+        (execution.run_action, this object being its Arm)."""
+        execution = run_action(self.motion, self, action, estimate, self.config.seed, stage)
+        self._executed = execution.executed
+        return execution.outcome
+
+    # ----- execution.Arm -----
+    def set_suction(self, enable: bool) -> tuple[bool, str]:
+        response = self._future(self.suction.call_async(SetSuction.Request(enable=enable)),
                                 self.config.answer_timeout_s, "sim_bridge's suction service")
-        stage("retreat", 0.6)
-        ok, why = self._follow(plan.lift)
-        if not ok:
-            return ActOutcome(False, self._contact(), f"retreat: {why}")
-        holding = self._fresh_suction().holding
-        if plan.suction_on and not response.holding:
-            return ActOutcome(False, self._contact(), f"no grasp: {response.error_msg}")
-        if plan.suction_on and not holding:
-            return ActOutcome(False, self._contact(), "grasp lost during the lift")
-        return ActOutcome(True, self._contact())
+        return bool(response.holding), response.error_msg
+
+    def touching(self) -> bool:
+        return bool(self._fresh_suction().grasp_contact)
+
+    def holding(self) -> bool:
+        return bool(self._fresh_suction().holding)
 
     def _fresh_suction(self) -> SuctionState:
         seen = self._latest["suction"].count
@@ -294,11 +284,11 @@ class RosRobot:
                    "the suction state from sim_bridge")
         return self.latest("suction")
 
-    def _contact(self) -> bool:
+    def contact(self) -> bool:
         state = self.latest("suction")
         return bool(state is not None and state.grasp_contact)
 
-    def _follow(self, segment: Segment) -> tuple[bool, str]:
+    def follow(self, segment: Segment) -> tuple[bool, str]:
         trajectory = JointTrajectory(joint_names=list(self.limits.names))
         goal = FollowTrajectory.Goal(trajectory=trajectory)
         goal.trajectory.points = [

@@ -10,8 +10,9 @@ import time
 
 import numpy as np
 
+from pgp_executor.execution import run_action
 from pgp_executor.loop import ActOutcome, PlanOutcome
-from pgp_executor.motion import MotionError, MotionPlanner, Segment
+from pgp_executor.motion import MotionPlanner, Segment
 from pgp_executor.observation import planner_observation
 from pgp_planner.domains.fetch.belief import FetchFilter, initial_belief
 from pgp_planner.domains.fetch.config import FetchConfig
@@ -64,31 +65,33 @@ class InProcessRobot:
         return PlanOutcome(search.action, search.value, time.monotonic() - start)
 
     def act(self, action: FetchAction, estimate: FetchState) -> ActOutcome:
-        joints = self.sim.world.joint_positions()
-        estimate = FetchState(estimate.objects, estimate.held, joints)
-        try:
-            plan = self.motion.plan(estimate, action)
-        except MotionError as err:
-            return ActOutcome(False, self.sim.world.grasp_contact, str(err), moved=False)
-        self._follow(plan.approach)
-        executed = plan.action
-        if plan.suction_on:
-            executed = self.motion.guarded_descent(plan.action,
-                                                   lambda: self.sim.world.grasp_contact,
-                                                   self._follow)
-        self.acted.append(executed)
-        suction = self.sim.set_suction(plan.suction_on)
-        self._follow(plan.lift)
-        held = self.sim.world.holding
-        ok = suction.success and (held == plan.suction_on)
-        return ActOutcome(ok, self.sim.world.grasp_contact, "" if ok else "grasp failed")
+        execution = run_action(self.motion, self, action, estimate)
+        if execution.executed is not None:
+            self.acted.append(execution.executed)
+        return execution.outcome
 
-    def _follow(self, segment: Segment) -> bool:
+    # ----- execution.Arm, on the simulation -----
+    def joints(self) -> np.ndarray:
+        return self.sim.world.joint_positions()
+
+    def follow(self, segment: Segment) -> tuple[bool, str]:
         plan = JointTrajectoryPlan(segment.times[1:], segment.positions[1:])
         execution = self.sim.start_trajectory(plan)
         while execution.status is TrajectoryStatus.RUNNING:
             self.sim.advance_to(self.sim.sim_time + 0.05)
-        return execution.status is TrajectoryStatus.SUCCEEDED
+        return execution.status is TrajectoryStatus.SUCCEEDED, execution.message
+
+    def set_suction(self, enable: bool) -> tuple[bool, str]:
+        result = self.sim.set_suction(enable)
+        return self.sim.world.holding, result.reason
+
+    def touching(self) -> bool:
+        return self.sim.world.grasp_contact
+
+    def holding(self) -> bool:
+        return self.sim.world.holding
+
+    contact = touching
 
     def close(self) -> None:
         self.sim.close()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pybullet as p
 import pytest
 
 from pgp_executor.loop import (
@@ -358,3 +359,72 @@ def test_a_pick_whose_face_the_estimate_covers_keeps_the_planned_contact(robot,
     point, normal = robot.motion._aimed(covered, action)
     np.testing.assert_allclose(point, action.contact_point)
     np.testing.assert_allclose(normal, action.contact_normal)
+
+
+def test_a_pick_whose_descent_meets_the_object_early_grasps_where_the_cup_stopped():
+    """The estimate takes box 1 for a class 3 cm shorter (its top face below the real one):
+    the descent is blocked by the box, and a cup that touches it is a guarded descent
+    that stopped early, so the grasp is made there and the filter hears of that contact."""
+    robot = InProcessRobot(seed=3)
+    try:
+        truth = state_from_world(robot.sim.world)
+        box = truth.objects[1]
+        lowered = dataclasses.replace(box, position=box.position - np.array([0.0, 0.0, 0.015]),
+                                      size=box.size - np.array([0.0, 0.0, 0.03]))
+        estimate = FetchState((truth.objects[0], lowered, *truth.objects[2:]), -1,
+                              robot.sim.world.joint_positions())
+        domain = robot.motion.domain
+        domain.show(truth)
+        sampled = sample_pick(domain.world, domain.planner, truth, FastRng(1), domain.config,
+                              index=1)
+        assert sampled is not None
+        action = dataclasses.replace(sampled, contact_point=sampled.contact_point
+                                     - np.array([0.0, 0.0, 0.03]))
+        outcome = robot.act(action, estimate)
+        executed = robot.acted[-1]
+        holding = robot.sim.world.holding
+    finally:
+        robot.close()
+    assert outcome.success and holding, outcome.error
+    assert abs(executed.contact_point[2] - (box.position[2] + box.size[2] / 2)) < 0.01
+    assert executed.contact_point[2] > action.contact_point[2] + 0.015
+
+
+def test_a_place_blocked_by_an_object_the_estimate_lacks_backs_off_and_changes_nothing():
+    """The estimate has no box 1 (perception missed it) and the planned PLACE puts the
+    held box where box 1 really stands, fixed to the shelf (a light box is pushed off it):
+    the descent is blocked, the arm goes back to where the action started, still holding,
+    and the outcome says nothing ran (moved False), so the loop replans from its belief
+    instead of telling the filter of a release."""
+    robot = InProcessRobot(seed=3)
+    try:
+        world = robot.sim.world
+        p.changeDynamics(world.object_ids[1], -1, mass=0.0, physicsClientId=world.client)
+        truth = state_from_world(robot.sim.world)
+        estimate = FetchState(truth.objects, -1, robot.sim.world.joint_positions())
+        domain = robot.motion.domain
+        domain.show(estimate)
+        pick = sample_pick(domain.world, domain.planner, estimate, FastRng(1),
+                           domain.config, index=2)
+        assert pick is not None and robot.act(pick, estimate).success
+        start = robot.sim.world.joint_positions()
+        after = state_from_world(robot.sim.world)
+        # The scene estimate without box 1; the held box (index 2) becomes index 1.
+        blind = FetchState((after.objects[0], after.objects[2]), 1, start)
+        box, held = after.objects[1], after.objects[2]
+        place = FetchAction(PLACE, -1, np.zeros(3), np.zeros(3),
+                            np.array([*box.position[:2], SHELF_TOP + held.size[2] / 2
+                                      + domain.config.place_drop]),
+                            0.0, np.zeros(6), np.zeros((0, 6)))
+        acted = len(robot.acted)
+        outcome = robot.act(place, blind)
+        stopped = robot.sim.world.joint_positions()
+        holding = robot.sim.world.holding
+        moved_box = state_from_world(robot.sim.world).objects[1]
+    finally:
+        robot.close()
+    assert not outcome.success and not outcome.moved, outcome
+    assert "approach" in outcome.error and "backed off" in outcome.error
+    assert holding and len(robot.acted) == acted  # nothing for the filter to replay
+    np.testing.assert_allclose(stopped, start, atol=0.02)
+    assert np.linalg.norm(moved_box.position - box.position) < 0.02

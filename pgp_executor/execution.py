@@ -1,0 +1,125 @@
+"""One PICK/PLACE run on an arm: approach, guarded descent, suction, lift, and what follows
+a blocked approach.
+
+The sequence is the same for the node's arm (sim_bridge over ROS) and the tests' arm (the
+simulation in process), so it lives here, over the small Arm protocol. An approach is
+blocked where the real scene differs from the estimate the motion was planned in. A PICK
+whose cup then touches something is a guarded descent that stopped early: the cup grasps
+there. Any other ends with the arm driven back along the path it came, to where the
+action started: the cup has neither grasped nor released anything, so the action did not
+happen and the loop plans again from the same belief. Telling the belief it had happened
+made every particle release (or grasp) what the real cup still held (or never touched);
+the filter then had nothing to keep and refused the update, and the executor waited
+minutes for a belief.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from pgp_executor.loop import ActOutcome
+from pgp_executor.motion import MotionError, MotionPlanner, Segment
+from pgp_planner.domains.fetch.types import FetchAction, FetchState
+
+
+class Arm(Protocol):
+    """What running an action needs of the robot."""
+
+    def joints(self) -> np.ndarray: ...
+
+    def follow(self, segment: Segment) -> tuple[bool, str]:
+        """Run a joint segment; (reached its end, why not)."""
+        ...
+
+    def set_suction(self, enable: bool) -> tuple[bool, str]:
+        """Switch the suction; (holding afterwards, why not when asked to grasp)."""
+        ...
+
+    def touching(self) -> bool:
+        """A fresh reading of the cup's contact sensor."""
+        ...
+
+    def holding(self) -> bool:
+        """A fresh reading: whether the cup holds an object."""
+        ...
+
+    def contact(self) -> bool:
+        """The latest contact reading, without waiting for a fresh one."""
+        ...
+
+
+@dataclass(frozen=True)
+class Execution:
+    outcome: ActOutcome
+    executed: FetchAction | None
+    """The action as the arm really ran it (the guarded descent's contact), for the
+    belief's update; None when nothing ran."""
+
+
+def back_off_path(segment: Segment, joints: np.ndarray) -> np.ndarray:
+    """From joints (where a blocked segment stopped) back along the segment to its start:
+    the waypoints of the leg the arm stopped on and of every leg before it, reversed.
+    The leg is the one nearest to joints (the arm stopped on it, or pushed off it)."""
+    points = np.asarray(segment.positions, dtype=float)
+    joints = np.asarray(joints, dtype=float)
+    distances = []
+    for a, b in itertools.pairwise(points):
+        direction = b - a
+        t = float(np.clip((joints - a) @ direction / max(direction @ direction, 1e-12), 0, 1))
+        distances.append(float(np.max(np.abs(joints - (a + t * direction)))))
+    leg = int(np.argmin(distances))
+    return np.vstack([joints, points[leg::-1]])
+
+
+def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: FetchState,
+               seed: int = 0,
+               stage: Callable[[str, float], None] = lambda _s, _p: None) -> Execution:
+    """Plan the motion in the estimate from the arm's real joints, then run it."""
+    estimate = FetchState(estimate.objects, estimate.held, arm.joints())
+    try:
+        plan = motion.plan(estimate, action, seed=seed)
+    except MotionError as err:
+        return Execution(ActOutcome(False, arm.contact(), str(err), moved=False), None)
+    stage("approach", 0.1)
+    ok, why = arm.follow(plan.approach)
+    executed = plan.action
+    if not ok and plan.suction_on and arm.touching():
+        # The descent met the object before its end (the estimate's top face was low):
+        # the cup is where a guarded descent stops, so grasp there.
+        executed = motion.stopped_at(plan.action, arm.joints())
+    elif not ok:
+        return _backed_off(motion, arm, plan.approach, plan.action, f"approach: {why}", stage)
+    elif plan.suction_on:
+        executed = motion.guarded_descent(plan.action, arm.touching,
+                                          lambda segment: arm.follow(segment)[0])
+    stage("suction", 0.5)
+    grasped, why_not = arm.set_suction(plan.suction_on)
+    stage("retreat", 0.6)
+    ok, why = arm.follow(plan.lift)
+    if not ok:
+        return Execution(ActOutcome(False, arm.contact(), f"retreat: {why}"), executed)
+    if plan.suction_on and not grasped:
+        return Execution(ActOutcome(False, arm.contact(), f"no grasp: {why_not}"), executed)
+    if plan.suction_on and not arm.holding():
+        return Execution(ActOutcome(False, arm.contact(), "grasp lost during the lift"),
+                         executed)
+    return Execution(ActOutcome(True, arm.contact()), executed)
+
+
+def _backed_off(motion: MotionPlanner, arm: Arm, approach: Segment, planned: FetchAction,
+                error: str, stage: Callable[[str, float], None]) -> Execution:
+    """The arm driven back from a blocked approach to where it started. Back there, the
+    action did not happen (moved False); if the arm cannot get back, the world is
+    unknown and the belief is told the planned action, as before."""
+    stage("back-off", 0.2)
+    ok, why = arm.follow(motion.timed_back_off(back_off_path(approach, arm.joints())))
+    if not ok:
+        return Execution(ActOutcome(False, arm.contact(), f"{error}; back-off: {why}"),
+                         planned)
+    return Execution(ActOutcome(False, arm.contact(), f"{error}; backed off to the start",
+                                moved=False), None)
