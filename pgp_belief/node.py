@@ -12,7 +12,9 @@
   match answer to request.
 - /belief/reset (std_srvs/Trigger): forget the belief; the next detections rebuild it.
 - Out: /belief (Belief, frame "world", transient-local), /belief/markers (MarkerArray),
-  /belief/errors (std_msgs/String: why an input was rejected; the node keeps serving).
+  /belief/errors (std_msgs/String: why an input was rejected; the node keeps serving),
+  /belief/refused (pgp_interfaces/UpdateRefusal: an update not applied, stamped as its
+  belief would have been, so a caller waiting for that belief learns why at once).
 Work runs in order on one worker thread; the core never sees ground truth.
 """
 
@@ -25,7 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pgp_interfaces.msg import Belief, DetectionArray, HistoryStep
+from pgp_interfaces.msg import Belief, DetectionArray, HistoryStep, UpdateRefusal
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -107,6 +109,7 @@ class BeliefNode(Node):
         self.belief_pub = self.create_publisher(Belief, "/belief", latched)
         self.markers_pub = self.create_publisher(MarkerArray, "/belief/markers", latched)
         self.errors_pub = self.create_publisher(String, "/belief/errors", 10)
+        self.refused_pub = self.create_publisher(UpdateRefusal, "/belief/refused", 10)
         sensor = qos_profile_sensor_data
         self.create_subscription(DetectionArray, "/perception/detections",
                                  lambda m: self._jobs.put(lambda: self._on_detections(m)), 10)
@@ -133,7 +136,7 @@ class BeliefNode(Node):
         stamp = msg.observation.rgb.header.stamp
         self.get_logger().info(f"update for frame {stamp.sec}.{stamp.nanosec:09d} received "
                                f"({self._jobs.qsize()} job(s) ahead)")
-        self._jobs.put(lambda: self._on_update(msg))
+        self._jobs.put(lambda: self._update_or_refuse(msg))
 
     def _on_info(self, msg: CameraInfo) -> None:
         self._info = msg
@@ -193,6 +196,15 @@ class BeliefNode(Node):
                     f" no more passed the rejection tests in "
                     f"{self.generator.config.max_draws} draws")
             self._publish(msg.header.stamp, False)
+
+    def _update_or_refuse(self, msg: HistoryStep) -> None:
+        try:
+            self._on_update(msg)
+        except (InputRejected, BeliefGenerationError) as err:
+            header = Header(stamp=msg.observation.rgb.header.stamp,
+                            frame_id=self.config.world_frame)
+            self.refused_pub.publish(UpdateRefusal(header=header, reason=str(err)))
+            raise
 
     def _on_update(self, msg: HistoryStep) -> None:
         # A malformed step is named as such whatever the node's state.

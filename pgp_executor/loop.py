@@ -2,7 +2,9 @@
 
 The loop talks to the robot through the Robot protocol (the node implements it with ROS
 calls), so the same logic runs against the real graph and in-process. Failures (no plan,
-no IK or motion in the scene estimate, a lost grasp) lead to a replan, not a crash; the
+no IK or motion in the scene estimate, a lost grasp) lead to a replan, not a crash; a
+belief update refused (nothing explains the observation) is followed by a belief rebuilt
+from perception, unless the cup holds an object (perception cannot tell what it is). The
 episode ends on believed success, an unrecoverable failure, the horizon, or a cancel.
 Success is judged from the belief (the robot has no ground truth): the last action put
 an object in the goal region that the belief says is the target. The camera does not see
@@ -67,15 +69,24 @@ class ActOutcome:
     """False when the failure came before any motion (the world is unchanged)."""
 
 
+class UpdateRefused(RuntimeError):  # noqa: N818 - says what happened, like TimeoutError
+    """The belief could not be updated with an executed action and its observation (no
+    particle, kept or fresh, agrees with it); the belief is as it was before."""
+
+
 class Robot(Protocol):
     """What the loop needs from the robot and the other nodes."""
 
     def observe(self) -> FetchObservation: ...
 
-    def initial_belief(self) -> ParticleBelief: ...
+    def initial_belief(self) -> ParticleBelief:
+        """A belief built from perception alone (the episode's start)."""
+        ...
 
     def update_belief(self, action: FetchAction, observation: FetchObservation
-                      ) -> ParticleBelief: ...
+                      ) -> ParticleBelief:
+        """The belief after the action; raises UpdateRefused."""
+        ...
 
     def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome: ...
 
@@ -266,7 +277,15 @@ class FetchLoop:
             self.on_state(State.OBSERVE)
             observation = robot.observe()
             self.on_state(State.BELIEVE)
-            belief = robot.update_belief(plan.action, observation)
+            try:
+                belief = robot.update_belief(plan.action, observation)
+            except UpdateRefused as err:
+                if observation.grasp_contact:
+                    return self._end(result, Outcome.TASK_FAILED,
+                                     f"belief update refused with an object on the cup, which a "
+                                     f"belief rebuilt from perception would not know: {err}")
+                self.on_retry(f"belief update refused ({err}); rebuilding it from perception")
+                belief = robot.initial_belief()
             history = history.extended([plan.action], [observation])
             result.history = history
             p_goal = target_in_goal_probability(belief, cfg.goal_half_extent)

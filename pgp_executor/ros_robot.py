@@ -12,7 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from pgp_interfaces.action import FollowTrajectory, Plan
-from pgp_interfaces.msg import Belief, DetectionArray, HistoryStep, Observation, SuctionState
+from pgp_interfaces.msg import (
+    Belief,
+    DetectionArray,
+    HistoryStep,
+    Observation,
+    SuctionState,
+    UpdateRefusal,
+)
 from pgp_interfaces.srv import SetSuction
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -23,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from pgp_executor.action_client import RaceFreeActionClient
 from pgp_executor.config import ExecutorConfig
 from pgp_executor.execution import run_action
-from pgp_executor.loop import ActOutcome, PlanOutcome
+from pgp_executor.loop import ActOutcome, PlanOutcome, UpdateRefused
 from pgp_executor.motion import MotionPlanner, Segment
 from pgp_executor.observation import planner_observation
 from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
@@ -74,6 +81,9 @@ class RosRobot:
                 ("/belief", Belief, "belief", latched)):
             node.create_subscription(msg_type, topic, self._keeper(name), qos,
                                      callback_group=group)
+        self._refusals: OrderedDict[tuple[int, int], str] = OrderedDict()
+        node.create_subscription(UpdateRefusal, "/belief/refused", self._refused, 10,
+                                 callback_group=group)
         self.update_pub = node.create_publisher(HistoryStep, "/belief/update", 10)
         self.trajectory = RaceFreeActionClient(node, FollowTrajectory,
                                               "/arm_controller/follow_trajectory",
@@ -102,6 +112,12 @@ class RosRobot:
             self._frames.setdefault(key, [None, None])[slot] = msg
             while len(self._frames) > 30:
                 self._frames.popitem(last=False)
+
+    def _refused(self, msg: UpdateRefusal) -> None:
+        with self._lock:
+            self._refusals[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = msg.reason
+            while len(self._refusals) > 30:
+                self._refusals.popitem(last=False)
 
     def latest(self, name: str):
         with self._lock:
@@ -164,18 +180,18 @@ class RosRobot:
         self._frame_msg = Observation(rgb=rgb_msg, depth=depth_msg,
                                       grasp_contact=bool(suction.grasp_contact))
         self._planner_obs = observation_to_msg(observation, to_seconds(rgb_msg.header.stamp))
-        if not self.history:
-            self._initial = self._planner_obs
         return observation
 
     def initial_belief(self) -> ParticleBelief:
-        """The belief node's belief, rebuilt from perception for this episode."""
+        """The belief node's belief, rebuilt from perception (at an episode's start, or
+        after a refused update)."""
         self.history = []
         seen = self._latest["belief"].count
         self._future(self.belief_reset.call_async(Trigger.Request()), self.config.answer_timeout_s,
                      "pgp_belief to reset the belief")
         self._wait(lambda: self._latest["belief"].count > seen, self.config.belief_timeout_s,
                    "the initial belief")
+        self._initial = self._planner_obs  # the Plan goals' first observation from now on
         return self.belief_from_msg(self.latest("belief"))
 
     def update_belief(self, action: FetchAction, observation: FetchObservation
@@ -188,7 +204,12 @@ class RosRobot:
         self.history.append(HistoryStep(action=action_to_msg(action),
                                         observation=self._planner_obs))
 
+        key = (stamp.sec, stamp.nanosec)
+
         def answered():
+            with self._lock:
+                if key in self._refusals:
+                    raise UpdateRefused(f"pgp_belief: {self._refusals[key]}")
             belief = self.latest("belief")
             return belief is not None and belief.header.stamp == stamp
         # The belief node applies each frame's update once and answers a repeat with the

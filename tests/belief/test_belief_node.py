@@ -9,7 +9,13 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
-from pgp_interfaces.msg import Belief, DetectionArray, HistoryStep, ManipulationAction
+from pgp_interfaces.msg import (
+    Belief,
+    DetectionArray,
+    HistoryStep,
+    ManipulationAction,
+    UpdateRefusal,
+)
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header, String
@@ -89,7 +95,8 @@ def io(belief_node, ros_client, rendered) -> Iterator[tuple[dict, dict]]:
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     recs = {"belief": Recorder(ros_client, Belief, "/belief", latched),
             "markers": Recorder(ros_client, MarkerArray, "/belief/markers", latched),
-            "errors": Recorder(ros_client, String, "/belief/errors")}
+            "errors": Recorder(ros_client, String, "/belief/errors"),
+            "refused": Recorder(ros_client, UpdateRefusal, "/belief/refused")}
     wait_for(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 30.0,
              f"belief subscriptions; log:\n{belief_node.log()}")
     # Like sim_bridge, camera_info and joint states stream (best effort) at 10 Hz: a
@@ -166,8 +173,13 @@ def test_bad_input_is_rejected_and_updates_are_served(io, rendered, belief_node)
     wait_for(lambda: any("frame" in e.data for e in errors), 20.0, "frame rejection")
     bad = HistoryStep(action=ManipulationAction(type=ManipulationAction.PICK, object_index=0,
                                                 joint_goal=[0.0, 1.0, 2.0]))
+    bad.observation.rgb.header.stamp = Time(sec=150)
     pubs["update"].publish(bad)
     wait_for(lambda: any("joint_goal" in e.data for e in errors), 20.0, "action rejection")
+    # A caller waiting for the belief of that frame hears why it will not come.
+    wait_for(lambda: recs["refused"].messages, 20.0, "the refusal")
+    refusal = recs["refused"].messages[-1]
+    assert refusal.header.stamp.sec == 150 and "joint_goal" in refusal.reason
     # A PICK in free air beside the cabinet: the cup touches nothing, nothing moves.
     step = HistoryStep()
     step.action = ManipulationAction(type=ManipulationAction.PICK, object_index=0,

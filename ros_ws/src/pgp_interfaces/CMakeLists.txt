@@ -25,6 +25,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TreeStatistics.msg"
   "msg/GroundTruth.msg"
   "msg/SuctionState.msg"
+  "msg/UpdateRefusal.msg"
   "srv/SetSuction.srv"
   "srv/ResetScene.srv"
   "action/Plan.action"
