@@ -87,16 +87,18 @@ def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: F
         return Execution(ActOutcome(False, arm.contact(), str(err), moved=False), None)
     stage("approach", 0.1)
     ok, why = arm.follow(plan.approach)
-    executed = plan.action
+    executed, descent = plan.action, ""
     if not ok and plan.suction_on and arm.touching():
         # The descent met the object before its end (the estimate's top face was low):
         # the cup is where a guarded descent stops, so grasp there.
         executed = motion.stopped_at(plan.action, arm.joints())
+        descent = "the descent met it above the planned contact"
     elif not ok:
         return _backed_off(motion, arm, plan.approach, plan.action, f"approach: {why}", stage)
     elif plan.suction_on:
-        executed = motion.guarded_descent(plan.action, arm.touching,
-                                          lambda segment: arm.follow(segment)[0])
+        guarded = motion.guarded_descent(plan.action, arm.touching,
+                                         lambda segment: arm.follow(segment)[0])
+        executed, descent = guarded.action, guarded.describe()
     stage("suction", 0.5)
     grasped, why_not = arm.set_suction(plan.suction_on)
     stage("retreat", 0.6)
@@ -104,7 +106,8 @@ def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: F
     if not ok:
         return Execution(ActOutcome(False, arm.contact(), f"retreat: {why}"), executed)
     if plan.suction_on and not grasped:
-        return Execution(ActOutcome(False, arm.contact(), f"no grasp: {why_not}"), executed)
+        return Execution(ActOutcome(False, arm.contact(), f"no grasp: {why_not} ({descent})"),
+                         executed)
     if plan.suction_on and not arm.holding():
         return Execution(ActOutcome(False, arm.contact(), "grasp lost during the lift"),
                          executed)

@@ -129,6 +129,19 @@ class Segment:
 
 
 @dataclass(frozen=True)
+class Descent:
+    """A guarded descent's account: the PICK as made, and why the cup stopped there."""
+
+    action: FetchAction
+    probes: int
+    """1 cm probes made below the planned contact."""
+    stop: str
+
+    def describe(self) -> str:
+        return f"{self.probes} probe(s) below the planned contact, stopped at {self.stop}"
+
+
+@dataclass(frozen=True)
 class ExecutionPlan:
     """Move to the approach and down to the contact, switch suction, lift."""
 
@@ -206,7 +219,7 @@ class MotionPlanner:
         return timed(path, self.timing.contact_speed, self.timing.min_segment_s)
 
     def guarded_descent(self, action: FetchAction, touching: Callable[[], bool],
-                        follow: Callable[[Segment], bool]) -> FetchAction:
+                        follow: Callable[[Segment], bool]) -> Descent:
         """Probe further down from the planned contact while the cup touches nothing
         (perception puts top faces ~1 cm off, and a hidden object's class, so its
         height, is uncertain); the PICK as executed: joint_goal and contact_point where
@@ -215,14 +228,25 @@ class MotionPlanner:
         joints = action.joint_goal
         tip, _ = self.domain.world.tool_pose(joints)
         depth = guard_depth(tip, self.domain.config)
+        probes, stop = 0, f"{depth * 100:.0f} cm below the planned contact, the guard depth"
         for _ in range(math.floor(depth / self.timing.probe_step + 1e-9)):
             if touching():
+                stop = "contact"
                 break
             segment = self.lowered(joints, self.timing.probe_step, action.object_index)
-            if segment is None or not follow(segment):
+            if segment is None:
+                stop = "the next probe would hit something in the scene estimate"
                 break
+            if not follow(segment):
+                stop = "a probe was blocked"
+                break
+            probes += 1
             joints = segment.positions[-1]
-        return action if joints is action.joint_goal else self.stopped_at(action, joints)
+        else:
+            if touching():
+                stop = "contact"
+        executed = action if joints is action.joint_goal else self.stopped_at(action, joints)
+        return Descent(executed, probes, stop)
 
     def stopped_at(self, action: FetchAction, joints: np.ndarray) -> FetchAction:
         """The PICK as made with the cup stopped at joints (above or below the planned

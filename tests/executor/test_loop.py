@@ -15,6 +15,7 @@ from pgp_executor.loop import (
     Outcome,
     PlanOutcome,
     State,
+    UpdateRefused,
     estimate_for,
     scene_estimate,
     target_in_goal_probability,
@@ -428,3 +429,42 @@ def test_a_place_blocked_by_an_object_the_estimate_lacks_backs_off_and_changes_n
     assert holding and len(robot.acted) == acted  # nothing for the filter to replay
     np.testing.assert_allclose(stopped, start, atol=0.02)
     assert np.linalg.norm(moved_box.position - box.position) < 0.02
+
+
+class RefusedUpdates(BlindGrasps):
+    """The first belief update is refused (nothing explains the observation)."""
+
+    def __init__(self, holding: bool) -> None:
+        super().__init__(-1)
+        self.holding, self.initial_beliefs, self.updates = holding, 0, 0
+
+    def observe(self) -> FetchObservation:
+        return dataclasses.replace(super().observe(), grasp_contact=self.holding)
+
+    def initial_belief(self) -> ParticleBelief:
+        self.initial_beliefs += 1
+        return super().initial_belief()
+
+    def update_belief(self, action, observation) -> ParticleBelief:
+        self.updates += 1
+        if self.updates == 1:
+            raise UpdateRefused("no particle agrees with the observation (injected)")
+        return super().update_belief(action, observation)
+
+
+def test_a_refused_belief_update_is_followed_by_a_belief_rebuilt_from_perception():
+    retries: list[str] = []
+    robot = RefusedUpdates(holding=False)
+    result = FetchLoop(LoopConfig(max_steps=3), on_retry=retries.append).run(robot)
+    assert result.outcome is Outcome.HORIZON_REACHED and len(result.steps) == 3
+    assert robot.initial_beliefs == 2 and robot.updates == 3
+    assert any("refused" in r and "rebuilding" in r for r in retries)
+
+
+def test_a_refused_update_with_an_object_on_the_cup_ends_the_episode_with_the_reason():
+    """Perception cannot tell what hangs on the cup, so no belief can be rebuilt."""
+    robot = RefusedUpdates(holding=True)
+    result = FetchLoop(LoopConfig(max_steps=3)).run(robot)
+    assert result.outcome is Outcome.TASK_FAILED and len(result.steps) == 0
+    assert "refused" in result.message and "injected" in result.message
+    assert robot.initial_beliefs == 1
