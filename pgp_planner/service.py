@@ -17,7 +17,7 @@ from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.types import describe
 from pgp_planner.learning import hparams
-from pgp_planner.learning.fetch_guide import fetch_guide, load_fetch_networks
+from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, load_fetch_networks
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.plan_request import (
     METHODS,
@@ -54,6 +54,11 @@ class PlannerConfig:
     prior_fraction: float = 0.0
     """Share of a guided search's action proposals drawn from the domain's random sampler
     instead of the policy network (NetworkGuide.prior_fraction)."""
+
+    goal_place_first: bool = True
+    """Guided searches: the first action proposed at a belief node where the cup holds a
+    target is a PLACE in the goal region (fetch_guide.GoalPlaceFirst); the unguided
+    sampler goes there in half its draws anyway."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.prior_fraction <= 1.0:
@@ -137,7 +142,9 @@ class FetchPlanner:
         hooks = {}
         if request.method != "unguided":
             guide = self.guide(request.method)
-            hooks = {"proposal": guide, "evaluator": guide}
+            proposal = GoalPlaceFirst(self.domain, guide) if self.config.goal_place_first \
+                else guide
+            hooks = {"proposal": proposal, "evaluator": guide}
         options = replace(options, exploration=hparams.FETCH_EXPLORATION[
             self.config.scenario][request.method])
         return POMCPOW(self.domain, options, **hooks).search(

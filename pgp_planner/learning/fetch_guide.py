@@ -3,8 +3,9 @@
 A token [kind, x, y, z, nx, ny, nz, dyaw] is decoded against the simulation's particle:
 kind < 0.5 is PICK of the object whose top face lies nearest the proposed contact (the cup
 must fit that face at the proposed (x, y), as the random sampler requires); otherwise
-PLACE of the held object with its centre at (x, y) on the surface below it (the goal top
-inside the goal region, else the shelf) and the yaw change dyaw. The domain's samplers
+PLACE of the held object with its centre at (x, y), which must lie where the random
+sampler releases objects (the goal square or the shelf), on the surface below it, and the
+yaw change dyaw. The domain's samplers
 then add IK and a motion plan; any failed test returns None, so the guide falls back to
 the random sampler (and counts it).
 """
@@ -19,15 +20,21 @@ import numpy as np
 
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
-from pgp_planner.domains.fetch.sampling import contact_on_top, realise_pick, realise_place
+from pgp_planner.domains.fetch.sampling import (
+    contact_on_top,
+    in_place_regions,
+    realise_pick,
+    realise_place,
+)
 from pgp_planner.domains.fetch.types import FetchAction, FetchState
 from pgp_planner.learning.checkpoint import load_checkpoint
 from pgp_planner.learning.fetch_data import history_batch
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
-from pgp_planner.pomcpow.hooks import RandomProposal
+from pgp_planner.pomcpow.hooks import ActionProposal, RandomProposal
 from pgp_planner.pomcpow.rng import FastRng
+from pgp_planner.pomcpow.tree import SearchTree
 from pgp_world.fixtures import support_height
 
 
@@ -37,7 +44,8 @@ class FetchTokenRealiser:
     def __init__(self, domain: FetchDomain) -> None:
         self.domain = domain
         self.rejections: Counter[str] = Counter()
-        """Why tokens were rejected: wrong_kind, off_face, no_motion (pick), no_place."""
+        """Why tokens were rejected: wrong_kind, off_face, no_motion (pick), off_support,
+        no_place."""
 
     def __call__(self, token: np.ndarray, state: FetchState,
                  rng: FastRng) -> FetchAction | None:
@@ -67,15 +75,44 @@ class FetchTokenRealiser:
         return action
 
     def _place(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
-        """PLACE of the held object at the proposed (x, y) on the surface below it."""
+        """PLACE of the held object at the proposed (x, y) on the surface below it, if
+        (x, y) lies in a region the PLACE sampler draws from (the goal square, the
+        cabinet's shelf): the CVAE, trained on both, also proposes between them (in two
+        demo episodes every root PLACE of a held target was near (0.33, -0.14), beside the
+        goal table, where the object falls to the floor)."""
         d = self.domain
+        x, y = float(token[1]), float(token[2])
+        if not in_place_regions(x, y, d.config):
+            self.rejections["off_support"] += 1
+            return None
         height = float(state.objects[state.held].size[2])
-        position = place_position(float(token[1]), float(token[2]), height, d.config)
+        position = place_position(x, y, height, d.config)
         dyaw = math.remainder(float(token[7]), 2 * math.pi)
         action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
         if action is None:
             self.rejections["no_place"] += 1
         return action
+
+
+class GoalPlaceFirst:
+    """An ActionProposal: the first action proposed at a belief node whose particle holds
+    a target is a PLACE in the goal region (the domain's sampler); every other proposal is
+    the inner one's. A policy trained on few trees can leave the goal out altogether: in
+    a demo episode (seed 2, the last step of its horizon) every root PLACE of the grasped
+    target lay around one spot outside the goal region, 14 cm from its centre, and the
+    search never weighed the action that ends the task."""
+
+    def __init__(self, domain: FetchDomain, inner: ActionProposal) -> None:
+        self.domain, self.inner = domain, inner
+
+    def propose(self, tree: SearchTree, belief_node: int, state: FetchState,
+                rng: FastRng) -> FetchAction | None:
+        if not tree.b_children[belief_node] and state.held >= 0 \
+                and state.objects[state.held].is_target:
+            action = self.domain.sample_goal_place(state, rng)
+            if action is not None:
+                return action
+        return self.inner.propose(tree, belief_node, state, rng)
 
 
 def place_position(x: float, y: float, height: float, config: FetchConfig) -> np.ndarray:

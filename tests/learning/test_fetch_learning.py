@@ -218,3 +218,71 @@ def test_fetch_planner_loads_the_folder_once_and_plans_with_it(
             planner.plan(replace(request, method="sf_pgp"))
     finally:
         planner.domain.close()
+
+
+def test_a_held_target_is_first_proposed_for_the_goal(domain: FetchDomain) -> None:
+    """GoalPlaceFirst: the first proposal at a belief node whose particle holds the target
+    is a PLACE in the goal region; the next ones, and those for a held box, are the inner
+    proposal's."""
+    from pgp_executor.loop import in_goal
+    from pgp_planner.domains.fetch.scene import state_from_world
+    from pgp_planner.learning.fetch_guide import GoalPlaceFirst
+    from pgp_planner.pomcpow.rng import FastRng
+    from pgp_planner.pomcpow.tree import SearchTree
+    from pgp_world import World
+
+    world = World()
+    world.reset("known_classes", SCENE_SEED)
+    start = state_from_world(world)
+    world.close()
+
+    class Inner:
+        calls = 0
+
+        def propose(self, tree, belief_node, state, rng):
+            Inner.calls += 1
+            return None
+
+    def holding(index: int):
+        pick = domain.sample_pick(start, FastRng(index), index=index)
+        assert pick is not None
+        state, _, _, _ = domain.step(start, pick, FastRng(0))
+        assert state.held == index
+        return state
+
+    proposal, tree = GoalPlaceFirst(domain, Inner()), SearchTree()
+    target = holding(0)
+    first = proposal.propose(tree, ROOT, target, FastRng(1))
+    assert first is not None and first.kind == "PLACE" and in_goal(first.place_position, 0.1)
+    assert Inner.calls == 0
+    tree.add_action(ROOT, first)
+    assert proposal.propose(tree, ROOT, target, FastRng(2)) is None and Inner.calls == 1
+    assert proposal.propose(SearchTree(), ROOT, holding(1), FastRng(3)) is None
+    assert Inner.calls == 2
+
+
+def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchDomain) -> None:
+    """A CVAE trained on PLACEs at the goal and on the shelf can propose between the two,
+    where the released object falls to the floor: such a token is rejected (the guide
+    then asks the random sampler), one in the goal square is realised."""
+    from pgp_planner.domains.fetch.scene import state_from_world
+    from pgp_planner.learning.fetch_guide import FetchTokenRealiser
+    from pgp_planner.pomcpow.rng import FastRng
+    from pgp_world import World
+    from pgp_world.fixtures import GOAL_CENTER
+
+    world = World()
+    world.reset("known_classes", SCENE_SEED)
+    start = state_from_world(world)
+    world.close()
+    pick = domain.sample_pick(start, FastRng(1), index=1)
+    assert pick is not None
+    held, _, _, _ = domain.step(start, pick, FastRng(0))
+    realiser = FetchTokenRealiser(domain)
+    between = np.array([1.0, 0.33, -0.14, 0.6, 0.0, 0.0, 0.0, 0.0])
+    assert realiser(between, held, FastRng(0)) is None
+    assert realiser.rejections == {"off_support": 1}
+    goal = np.array([1.0, *GOAL_CENTER, 0.5, 0.0, 0.0, 0.0, 0.0])
+    action = realiser(goal, held, FastRng(0))
+    assert action is not None and action.kind == "PLACE"
+    np.testing.assert_allclose(action.place_position[:2], GOAL_CENTER)

@@ -103,6 +103,11 @@ class FetchDomain:
             return sample_pick(self.world, self.planner, state, rng, self.config)
         return sample_place(self.world, self.planner, state, rng, self.config)
 
+    def sample_goal_place(self, state: FetchState, rng: FastRng) -> FetchAction | None:
+        """A PLACE of the held object in the goal region (None if none passes the tests)."""
+        self.show(state)
+        return sample_place(self.world, self.planner, state, rng, self.config, goal_only=True)
+
     def sample_pick(self, state: FetchState, rng: FastRng, index: int) -> FetchAction | None:
         """A PICK of one given object (for policies that choose the object first)."""
         self.show(state)

@@ -186,12 +186,24 @@ def _clear(world: World, index: int, config: FetchConfig) -> bool:
     )
 
 
+def in_place_regions(x: float, y: float, config: FetchConfig) -> bool:
+    """Whether (x, y) lies where sample_place draws release centres: the goal square or
+    the cabinet's shelf area."""
+    for center, half in ((GOAL_CENTER, config.place_goal_half_extent),
+                         (config.place_cabinet_center, config.place_cabinet_half_extent)):
+        if abs(x - center[0]) <= half[0] and abs(y - center[1]) <= half[1]:
+            return True
+    return False
+
+
 def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
-                 config: FetchConfig) -> FetchAction | None:
-    """A PLACE of the held object passing every test, or None after config.place_tries."""
+                 config: FetchConfig, goal_only: bool = False) -> FetchAction | None:
+    """A PLACE of the held object passing every test, or None after config.place_tries;
+    goal_only: in the goal region whatever is held."""
     held = state.objects[state.held]
     height = float(held.size[2])
     goal_probability = config.place_goal_probability if held.is_target else 0.0
+    goal_probability = 1.0 if goal_only else goal_probability
     for _ in range(config.place_tries):
         if rng.random() < goal_probability:
             center, half, surface = GOAL_CENTER, config.place_goal_half_extent, GOAL_TOP
