@@ -27,6 +27,11 @@ nodes:
       scenario: unknown_classes
       seed: 0
       camera_rate_hz: 5.0
+      # /clock and joint states at 25 Hz, not 100 / 50: every message wakes each
+      # subscriber's Python executor, and at those rates the idle graph took 1.6 of the
+      # 2 cores (scripts/benchmark_idle_graph.py; the planner's search gets what is left)
+      clock_rate_hz: 25.0
+      joint_state_rate_hz: 25.0
       image_width: 320
       image_height: 240
       real_time_factor: 1.0
@@ -44,6 +49,7 @@ nodes:
     module: pgp_planner.node
     env: {OMP_NUM_THREADS: "1"}
     parameters:
+      use_sim_time: false  # its deadlines are wall time; /clock would only wake it
       scenario: unknown_classes
       model_pgp: models/fetch/pgp_unknown
       model_sf_pgp: models/fetch/sf_pgp_unknown

@@ -252,7 +252,7 @@ class BeliefNode(Node):
 
 
 def main() -> None:
-    raise SystemExit(run_node(BeliefNode))
+    raise SystemExit(run_node(BeliefNode, events=True))
 
 
 if __name__ == "__main__":

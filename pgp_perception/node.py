@@ -215,7 +215,7 @@ class PerceptionNode(Node):
 
 
 def main() -> None:
-    raise SystemExit(run_node(PerceptionNode))
+    raise SystemExit(run_node(PerceptionNode, events=True))
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -31,8 +32,13 @@ def stop_event_on_signals() -> threading.Event:
 
 
 def run_node(make_node: Callable[[], Node], num_threads: int = 4,
-             args: list[str] | None = None) -> int:
-    """Build the node, spin it on a multi-threaded executor until a signal, clean up.
+             args: list[str] | None = None, events: bool = False) -> int:
+    """Build the node, spin it until a signal, clean up: on a multi-threaded executor,
+    or with events on rclpy's (experimental, C++) EventsExecutor, one thread that runs
+    every callback, for nodes whose callbacks never block (their work runs in threads
+    of their own). rclpy's Python executors rebuild a wait set in Python at each wake:
+    with /clock, joint states and images arriving, idle nodes spent a third of a core
+    each on it.
 
     Returns the process exit code: 0 after a signal, 2 when the node rejected its
     parameters (a ValueError from its config), with the reason on stderr.
@@ -46,7 +52,7 @@ def run_node(make_node: Callable[[], Node], num_threads: int = 4,
         print(f"bad parameters: {err}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = MultiThreadedExecutor(num_threads=num_threads)
+    executor = EventsExecutor() if events else MultiThreadedExecutor(num_threads=num_threads)
     executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():

@@ -86,13 +86,16 @@ def test_backoff_doubles_from_half_a_second_up_to_the_cap() -> None:
     assert [policy.delay(n) for n in range(1, 7)] == [0.5, 1.0, 2.0, 4.0, 8.0, 8.0]
 
 
-def test_the_demo_graph_runs_every_node_on_simulated_time() -> None:
+def test_the_demo_graph_runs_the_robot_side_on_simulated_time() -> None:
+    """Every node that stamps or compares times of the robot runs on /clock; the
+    planner, whose deadlines are wall time, does not subscribe to it."""
     config = load_graph_config(REPO / "config" / "graph.yaml")
     names = [n.name for n in config.nodes]
     assert names == ["sim_bridge", "pgp_perception", "pgp_belief", "pgp_planner", "pgp_executor"]
     assert all(n.respawn for n in config.nodes)
-    for node in config.nodes[1:]:
-        assert config.node_parameters(node)["use_sim_time"] is True
+    sim_time = {n.name: config.node_parameters(n).get("use_sim_time") for n in config.nodes}
+    assert sim_time == {"sim_bridge": None, "pgp_perception": True, "pgp_belief": True,
+                        "pgp_planner": False, "pgp_executor": True}
     # The planner and sim_bridge's real-time loop keep priority; the others yield.
     nice = {n.name: n.nice for n in config.nodes}
     assert nice["pgp_planner"] == nice["sim_bridge"] == 0
