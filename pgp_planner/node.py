@@ -9,8 +9,10 @@ action so far; the goal's deadline bounds the search's wall time.
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 from pgp_interfaces.action import Plan
 from pgp_interfaces.msg import RootChild
@@ -18,6 +20,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
+from pgp_planner.failed_requests import FailedRequest, save_failed_request
 from pgp_planner.plan_request import METHODS, ModelUnavailableError, UnknownMethodError
 from pgp_planner.pomcpow import (
     InvalidBudgetError,
@@ -54,6 +57,10 @@ class PlannerNodeConfig:
 
     max_queue: int = 4
     """Goals that may wait while one is being planned."""
+    failed_request_dir: str = "${ROS_LOG_DIR}/failed_plans"
+    """Where requests that found no feasible action (or a non-finite value) are saved for
+    replay (pgp_planner/failed_requests.py); environment variables are expanded, an
+    unset ROS_LOG_DIR means ~/.ros/log; "" saves nothing."""
 
     def __post_init__(self) -> None:
         if self.max_queue < 0:
@@ -118,6 +125,8 @@ class PlannerNode(Node):
                 result.error_code, result.error_msg = Plan.Result.CANCELED, str(err)
                 goal_handle.canceled()
                 return result
+            if isinstance(err, NoFeasibleActionError | NonFiniteValueError):
+                self._save_failed(request, str(err))
             return self._abort(goal_handle, result, ERROR_CODES.get(type(err), Plan.Result.UNKNOWN),
                                str(err))
         result.action, result.value = action_to_msg(search.action), float(search.value)
@@ -138,6 +147,20 @@ class PlannerNode(Node):
         else:
             goal_handle.succeed()
         return result
+
+    def _save_failed(self, request, error: str) -> None:
+        folder = self.node_config.failed_request_dir
+        if not folder:
+            return
+        log_dir = os.environ.get("ROS_LOG_DIR") or str(Path.home() / ".ros" / "log")
+        folder = Path(os.path.expandvars(folder.replace("${ROS_LOG_DIR}", log_dir)))
+        try:
+            path = save_failed_request(folder, FailedRequest(request, error,
+                                                             self.config.scenario))
+        except OSError as err:
+            self.get_logger().warning(f"could not save the failed request: {err}")
+            return
+        self.get_logger().info(f"failed request saved: {path} (scripts/replay_plan_request.py)")
 
     def _abort(self, goal_handle, result: Plan.Result, code: int, reason: str) -> Plan.Result:
         self.get_logger().warning(f"plan goal rejected ({code}): {reason}")

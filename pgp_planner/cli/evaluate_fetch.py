@@ -28,7 +28,7 @@ from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.episode import run_fetch_episode
 from pgp_planner.learning import hparams
 from pgp_planner.learning.fetch_eval import merge_rows, summary_row
-from pgp_planner.learning.fetch_guide import fetch_guide, load_fetch_networks
+from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, load_fetch_networks
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.pomcpow.errors import NoFeasibleActionError
 from pgp_planner.stats import mean_interval, wilson_interval
@@ -47,6 +47,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--simulations", type=int, default=12, help="per planning call")
     parser.add_argument("--particles", type=int, default=10)
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--goal-place-first", action=argparse.BooleanOptionalAction,
+                        default=True, help="guided methods: a held target's first proposal "
+                        "is a goal PLACE, as in the planner service (GoalPlaceFirst)")
     parser.add_argument("--out", type=Path, help="JSON summary file")
     parser.add_argument("--csv", type=Path, help="CSV of runs to merge this run's row into")
     args = parser.parse_args(argv)
@@ -61,7 +64,8 @@ def main(argv: list[str] | None = None) -> None:
 
     def guidance(domain: FetchDomain) -> dict[str, object]:
         guides.append(fetch_guide(domain, *networks))
-        return {"proposal": guides[-1], "evaluator": guides[-1]}
+        proposal = GoalPlaceFirst(domain, guides[-1]) if args.goal_place_first else guides[-1]
+        return {"proposal": proposal, "evaluator": guides[-1]}
 
     rows = []
     for seed in tqdm(range(args.seed, args.seed + args.episodes), unit="episode"):
@@ -87,6 +91,7 @@ def main(argv: list[str] | None = None) -> None:
         "episodes": args.episodes, "first_seed": args.seed,
         "simulations": args.simulations, "particles": args.particles,
         "exploration": exploration,
+        "goal_place_first": bool(args.goal_place_first and networks is not None),
         "success_rate": asdict(wilson_interval(len(successes), len(rows))),
         "steps_of_successes": (asdict(mean_interval([r["steps"] for r in successes]))
                                if len(successes) > 1 else [r["steps"] for r in successes]),

@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.types import FetchState, ObjectPose
+from pgp_planner.failed_requests import load_failed_request
 from pgp_ros.fetch_msgs import observation_to_msg
 from pgp_ros.time import to_duration, to_seconds
 from pgp_world import World
@@ -30,8 +31,11 @@ SCENARIO, SEED = "known_classes", 3
 
 @pytest.fixture(scope="module")
 def planner(domain, tmp_path_factory) -> Iterator[NodeProcess]:
-    node = NodeProcess("pgp_planner.node", "pgp_planner", {"max_queue": 1}, domain.domain_id,
-                       tmp_path_factory.mktemp("planner"))
+    work = tmp_path_factory.mktemp("planner")
+    node = NodeProcess("pgp_planner.node", "pgp_planner",
+                       {"max_queue": 1, "failed_request_dir": str(work / "failed_plans")},
+                       domain.domain_id, work)
+    node.failed_plans = work / "failed_plans"
     yield node
     assert node.stop() == 0, node.log()
 
@@ -214,3 +218,20 @@ def test_a_goal_beyond_the_queue_is_refused(client, valid_goal):
     codes = [r.error_code for r in results]
     assert codes == [Plan.Result.NONE, Plan.Result.NONE, Plan.Result.QUEUE_FULL], [
         r.error_msg for r in results]
+
+
+def test_a_goal_with_no_feasible_action_is_saved_for_replay(client, valid_goal, planner):
+    """Every object out of reach: no PICK passes the sampler's tests (106), and the
+    request is saved where scripts/replay_plan_request.py can plan it again."""
+    goal = copy.deepcopy(valid_goal)
+    for particle in goal.belief.particles:
+        for obj in particle.objects:
+            obj.pose.position.x += 3.0
+    _, result = send(client, goal)
+    assert result.error_code == Plan.Result.NO_FEASIBLE_ACTION, result.error_msg
+    saved = sorted(planner.failed_plans.glob("plan_*.pkl"))
+    assert len(saved) == 1, planner.log()
+    failed = load_failed_request(saved[0])
+    assert failed.error == result.error_msg and failed.scenario == SCENARIO
+    assert len(failed.request.belief) == 5 and failed.request.seed == goal.seed
+    assert all(o.position[0] > 2.0 for s in failed.request.belief.particles for o in s.objects)
