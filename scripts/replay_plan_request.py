@@ -2,13 +2,14 @@
 """Plan a saved failed request again and say, particle by particle, why actions fail.
 
 The planner node saves each request that found no feasible action under
-``<run log dir>/failed_plans/`` (pgp_planner/failed_requests.py). This plans it again with
+``$ROS_LOG_DIR/failed_plans/`` (pgp_planner/failed_requests.py; the launcher's
+ROS_LOG_DIR is ``logs/<run id>/ros``). This plans it again with
 the planning service (the node's core, the demo graph's models) and then, for each of the
 first --particles particles: what the cup holds, whether the arm (with what it holds)
 already collides at the particle's joints (every motion from there is then refused), and
 how many of --tries draws of the domain's random sampler give an action.
 
-python scripts/replay_plan_request.py logs/<run>/failed_plans/plan_*.pkl
+python scripts/replay_plan_request.py logs/<run id>/ros/failed_plans/plan_*.pkl
     [--particles 8] [--tries 4]
 """
 
