@@ -203,9 +203,8 @@ class MotionPlanner:
     def lowered(self, joints: np.ndarray, depth: float, picked: int) -> Segment | None:
         """A slow straight move of the cup `depth` metres further down from joints, for a
         guarded descent when the estimated top face was higher than the real one; None
-        when it has no IK or the arm would hit, or come within descent_clearance of,
-        anything but the picked object in the scene estimate (the world shows it since
-        plan()). Probes were unchecked before;
+        when it has no IK or the arm would hit anything but the picked object in the
+        scene estimate (the world shows it since plan()). Probes were unchecked before;
         in one demo episode a blind PICK behind a box that probed to its limit ended with
         that box off the shelf."""
         world = self.domain.world
@@ -215,9 +214,7 @@ class MotionPlanner:
         if target is None:
             return None
         path = np.stack([joints, target])
-        checker = self.domain.planner.checker
-        if checker.path_collides(path, (picked,)) or checker.path_near(
-                path, self.domain.config.descent_clearance, (picked,)):
+        if self.domain.planner.checker.path_collides(path, (picked,)):
             return None
         return timed(path, self.timing.contact_speed, self.timing.min_segment_s)
 

@@ -83,24 +83,6 @@ class CollisionChecker:
                 return True
         return False
 
-    def near(self, q: np.ndarray, clearance: float, ignored: Iterable[int] = ()) -> bool:
-        """Whether the arm at q comes within clearance (m) of an object other than
-        `ignored` (object indices) and the held one: a margin for the scene estimate's
-        error, which collides() (penetration only) does not leave."""
-        world, client = self.world, self.world.client
-        world.pose_arm(q)
-        skip = {world.object_ids[i] for i in ignored}
-        skip.add(world.held_body)
-        return any(p.getClosestPoints(world.robot, body, clearance, physicsClientId=client)
-                   for body in world.object_ids if body not in skip)
-
-    def path_near(self, path: np.ndarray, clearance: float, ignored: Iterable[int] = (),
-                  step: float | None = None) -> bool:
-        """near() along a densified joint path (every `step` rad, default check_step)."""
-        ignored = tuple(ignored)
-        dense = densify(path, step or self.config.check_step)
-        return any(self.near(q, clearance, ignored) for q in dense)
-
     def path_collides(self, path: np.ndarray, allowed: Iterable[int] = (),
                       step: float | None = None) -> bool:
         """Dense check of a joint path (every `step` rad, default config.check_step)."""

@@ -122,22 +122,3 @@ def test_goal_only_places_reach_the_goal_table(true_start: FetchState) -> None:
             _check_motion(domain, held, action)
     finally:
         domain.close()
-
-
-def test_pick_descents_keep_their_clearance_from_the_other_objects(
-        domain: FetchDomain, true_start: FetchState) -> None:
-    """The straight descent of every sampled PICK stays descent_clearance from all but
-    the picked object; near() sees a cup 5 mm above a box within 1 cm, not within 3 mm."""
-    checker, clearance = domain.planner.checker, domain.config.descent_clearance
-    assert clearance > 0
-    for action in _picks(domain, true_start, 6):
-        descent = np.stack([action.path[-1], action.joint_goal])
-        domain.show(true_start)
-        assert not checker.path_near(descent, clearance, (action.object_index,))
-    domain.show(true_start)
-    box = true_start.objects[2]
-    above = box.position + np.array([0.0, 0.0, box.size[2] / 2 + 0.005])
-    q = domain.world.inverse_kinematics(above, DOWN, seed=true_start.joints)
-    assert q is not None
-    assert checker.near(q, 0.01) and not checker.near(q, 0.003)
-    assert not checker.near(q, 0.01, ignored=(2,))

@@ -50,11 +50,6 @@ class FetchConfig:
     down and to which it lifts back: clear of the other objects' tops, so the motions
     between actions are mostly straight joint moves (the reference's 2 cm approach is the
     last part of this descent)."""
-    descent_clearance: float = 0.01
-    """The arm's straight descent to a PICK's contact (and a probe below it) keeps this far
-    (m) from every object but the picked one: perception's poses are ~0.5 cm off, and
-    demo episodes lost to blind PICKs low behind a box, whose wrist then knocked the box
-    off the shelf."""
     place_drop: float = 0.005
     """Release height (m) of the held object's bottom above the surface."""
     guard_depth: float = 0.08

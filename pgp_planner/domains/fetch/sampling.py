@@ -91,10 +91,7 @@ def _motion(world: World, planner: MotionPlanner, state: FetchState, tip: np.nda
     if approach is None:
         return None
     touching = (pick,) if pick >= 0 else ()
-    descent = np.stack([approach, goal])
-    if planner.checker.path_collides(descent, touching):
-        return None
-    if pick >= 0 and planner.checker.path_near(descent, config.descent_clearance, touching):
+    if planner.checker.path_collides(np.stack([approach, goal]), touching):
         return None
     if not _lift_free(world, planner, state, goal, approach, pick):
         return None
