@@ -10,11 +10,12 @@ holds ROS threads) once, when the generator is made.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import dataclasses
 import multiprocessing
 import os
-import threading
-import time
+import signal
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
@@ -28,21 +29,30 @@ from pgp_planner.domains.fetch.types import FetchState
 
 _WORKER: BeliefGenerator | None = None
 """Each worker process's own generator (its own World)."""
+_PR_SET_PDEATHSIG = 1
+"""prctl option (linux/prctl.h): the signal a process gets when its parent dies."""
 
 
-def _start_worker(fetch_config: FetchConfig, scenario: str, config: GeneratorConfig) -> None:
+def _start_worker(owner: int, fetch_config: FetchConfig, scenario: str,
+                  config: GeneratorConfig) -> None:
     global _WORKER
-    # Watch first: the owner may be killed while this worker still imports and builds.
-    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
+    # First: the owner may be killed while this worker still imports and builds.
+    _exit_with(owner)
     _WORKER = BeliefGenerator(FetchDomain(fetch_config, scenario=scenario), config)
 
 
-def _exit_with_parent(parent: int) -> None:
+def _exit_with(owner: int) -> None:
     """A worker whose node was killed (SIGKILL leaves no time to close the pool) would
-    wait for work forever: it ends itself once it has a new parent."""
-    while os.getppid() == parent:
-        time.sleep(1.0)
-    os._exit(0)
+    wait for work forever: the kernel kills it when its owner dies (PR_SET_PDEATHSIG),
+    and it ends now if the owner died before that was set. A thread polling for a new
+    parent did this before; when the owner died, the worker's interpreter could begin
+    shutting down (its task pipe closed), which stops daemon threads: on a loaded machine
+    two workers outlived their owner by 15 s and more."""
+    libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+    if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+    if os.getppid() != owner:
+        os._exit(0)
 
 
 def _draw(evidence: Sequence[ObjectEvidence], seed: int, joints: np.ndarray | None,
@@ -69,7 +79,8 @@ class ParallelBeliefGenerator(BeliefGenerator):
         worker_config = dataclasses.replace(self.config, min_particles=0)
         self._pool = ProcessPoolExecutor(
             workers, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_start_worker, initargs=(domain.config, domain.scenario, worker_config))
+            initializer=_start_worker,
+            initargs=(os.getpid(), domain.config, domain.scenario, worker_config))
         for future in [self._pool.submit(_ready) for _ in range(workers)]:
             future.result()
 
