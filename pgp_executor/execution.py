@@ -61,10 +61,9 @@ class Execution:
     belief's update; None when nothing ran."""
 
 
-def back_off_path(segment: Segment, joints: np.ndarray) -> np.ndarray:
-    """From joints (where a blocked segment stopped) back along the segment to its start:
-    the waypoints of the leg the arm stopped on and of every leg before it, reversed.
-    The leg is the one nearest to joints (the arm stopped on it, or pushed off it)."""
+def stalled_leg(segment: Segment, joints: np.ndarray) -> int:
+    """The leg (index of its first waypoint) a blocked segment stopped on: the one
+    nearest to joints (the arm stopped on it, or was pushed off it)."""
     points = np.asarray(segment.positions, dtype=float)
     joints = np.asarray(joints, dtype=float)
     distances = []
@@ -72,14 +71,32 @@ def back_off_path(segment: Segment, joints: np.ndarray) -> np.ndarray:
         direction = b - a
         t = float(np.clip((joints - a) @ direction / max(direction @ direction, 1e-12), 0, 1))
         distances.append(float(np.max(np.abs(joints - (a + t * direction)))))
-    leg = int(np.argmin(distances))
-    return np.vstack([joints, points[leg::-1]])
+    return int(np.argmin(distances))
+
+
+def back_off_path(segment: Segment, joints: np.ndarray) -> np.ndarray:
+    """From joints (where a blocked segment stopped) back along the segment to its start:
+    the waypoints of the leg the arm stopped on and of every leg before it, reversed."""
+    points = np.asarray(segment.positions, dtype=float)
+    return np.vstack([np.asarray(joints, dtype=float), points[stalled_leg(segment, joints)::-1]])
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    stalled_release_height: float = 0.05
+    """A PLACE whose final descent is blocked this close (m) above the planned release
+    lets go where it stopped: the held object has met the surface, hanging lower than the
+    estimate put it (in one demo episode three goal PLACEs of a grasped drill were each
+    blocked on the way down, backed off, and the episode ended). Blocked higher, the arm
+    backs off."""
 
 
 def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: FetchState,
                seed: int = 0,
-               stage: Callable[[str, float], None] = lambda _s, _p: None) -> Execution:
+               stage: Callable[[str, float], None] = lambda _s, _p: None,
+               config: ExecutionConfig | None = None) -> Execution:
     """Plan the motion in the estimate from the arm's real joints, then run it."""
+    config = config or ExecutionConfig()
     estimate = FetchState(estimate.objects, estimate.held, arm.joints())
     try:
         plan = motion.plan(estimate, action, seed=seed)
@@ -93,6 +110,12 @@ def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: F
         # the cup is where a guarded descent stops, so grasp there.
         executed = motion.stopped_at(plan.action, arm.joints())
         descent = "the descent met it above the planned contact"
+    elif not ok and not plan.suction_on and (
+            released := _low_stall(motion, plan.approach, plan.action, estimate, arm.joints(),
+                                   config)) is not None:
+        # The held object met what is below it just above its release (it hangs lower
+        # than the estimate has it): let go there.
+        executed = released
     elif not ok:
         return _backed_off(motion, arm, plan.approach, plan.action, f"approach: {why}", stage)
     elif plan.suction_on:
@@ -112,6 +135,18 @@ def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: F
         return Execution(ActOutcome(False, arm.contact(), "grasp lost during the lift"),
                          executed)
     return Execution(ActOutcome(True, arm.contact()), executed)
+
+
+def _low_stall(motion: MotionPlanner, approach: Segment, planned: FetchAction,
+               estimate: FetchState, joints: np.ndarray, config: ExecutionConfig
+               ) -> FetchAction | None:
+    """The PLACE as it would be released at joints, if the arm stopped on the final
+    descent within stalled_release_height above the planned release; else None."""
+    if stalled_leg(approach, joints) != len(approach.positions) - 2:
+        return None
+    released = motion.released_at(planned, estimate, joints)
+    height = float(released.place_position[2] - planned.place_position[2])
+    return released if height <= config.stalled_release_height else None
 
 
 def _backed_off(motion: MotionPlanner, arm: Arm, approach: Segment, planned: FetchAction,

@@ -24,6 +24,7 @@ from pgp_planner.domains.fetch.sampling import (
     DOWN,
     contact_on_top,
     face_grid_from_centre,
+    held_tip_offset,
     realise_pick,
     realise_place,
     release_tip,
@@ -31,6 +32,7 @@ from pgp_planner.domains.fetch.sampling import (
 from pgp_planner.domains.fetch.transition import guard_depth
 from pgp_planner.domains.fetch.types import PICK, FetchAction, FetchState
 from pgp_world.fixtures import GOAL_CENTER
+from pgp_world.transforms import matrix_to_pose, pose_to_matrix
 
 
 class Failure(enum.Enum):
@@ -247,6 +249,17 @@ class MotionPlanner:
                 stop = "contact"
         executed = action if joints is action.joint_goal else self.stopped_at(action, joints)
         return Descent(executed, probes, stop)
+
+    def released_at(self, action: FetchAction, estimate: FetchState, joints: np.ndarray
+                    ) -> FetchAction:
+        """The PLACE as made with the cup stopped at joints: where the held object (as the
+        estimate, at its joints, has it on the cup) is released from there."""
+        world = self.domain.world
+        offset = held_tip_offset(world, estimate)
+        tip = pose_to_matrix(*world.tool_pose(joints))
+        position, _ = matrix_to_pose(tip @ offset)
+        return dataclasses.replace(action, place_position=np.asarray(position, dtype=float),
+                                   joint_goal=np.asarray(joints, dtype=float))
 
     def stopped_at(self, action: FetchAction, joints: np.ndarray) -> FetchAction:
         """The PICK as made with the cup stopped at joints (above or below the planned

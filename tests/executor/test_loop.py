@@ -32,7 +32,7 @@ from pgp_planner.domains.fetch.types import (
     ObjectPose,
 )
 from pgp_planner.pomcpow import FastRng, ParticleBelief
-from pgp_world.fixtures import GOAL_CENTER, SHELF_TOP
+from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, SHELF_TOP
 from pgp_world.motion import CollisionChecker
 from tests.executor.in_process_robot import InProcessRobot
 
@@ -468,3 +468,37 @@ def test_a_refused_update_with_an_object_on_the_cup_ends_the_episode_with_the_re
     assert result.outcome is Outcome.TASK_FAILED and len(result.steps) == 0
     assert "refused" in result.message and "injected" in result.message
     assert robot.initial_beliefs == 1
+
+
+def test_a_place_whose_object_meets_the_table_early_is_released_there():
+    """The estimate has the held box hanging 3 cm higher on the cup than it really does:
+    the descent to the goal table is blocked 3 cm above the planned release, and the
+    box is let go there (not backed off), resting on the table; the filter hears of the
+    release where the cup stopped."""
+    robot = InProcessRobot(seed=3)
+    try:
+        truth = state_from_world(robot.sim.world)
+        domain = robot.motion.domain
+        domain.show(truth)
+        pick = sample_pick(domain.world, domain.planner, truth, FastRng(1), domain.config,
+                           index=2)
+        assert pick is not None and robot.act(pick, truth).success
+        after = state_from_world(robot.sim.world)
+        held = after.objects[2]
+        higher = dataclasses.replace(held, position=held.position + np.array([0.0, 0.0, 0.03]))
+        estimate = FetchState((*after.objects[:2], higher), 2, robot.sim.world.joint_positions())
+        place = FetchAction(PLACE, -1, np.zeros(3), np.zeros(3),
+                            np.array([*GOAL_CENTER, GOAL_TOP + held.size[2] / 2
+                                      + domain.config.place_drop]),
+                            0.0, np.zeros(6), np.zeros((0, 6)))
+        outcome = robot.act(place, estimate)
+        executed = robot.acted[-1]
+        holding = robot.sim.world.holding
+        robot.sim.advance_to(robot.sim.sim_time + 1.0)
+        box = state_from_world(robot.sim.world).objects[2]
+    finally:
+        robot.close()
+    assert outcome.success and not holding, outcome
+    assert executed.place_position[2] > place.place_position[2] + 0.005  # released high
+    assert np.abs(box.position[:2] - np.asarray(GOAL_CENTER)).max() < 0.05
+    assert abs(box.position[2] - (GOAL_TOP + box.size[2] / 2)) < 0.01  # standing on the table
