@@ -155,7 +155,12 @@ def _backed_off(motion: MotionPlanner, arm: Arm, approach: Segment, planned: Fet
     action did not happen (moved False); if the arm cannot get back, the world is
     unknown and the belief is told the planned action, as before."""
     stage("back-off", 0.2)
-    ok, why = arm.follow(motion.timed_back_off(back_off_path(approach, arm.joints())))
+    joints = arm.joints()
+    legs = len(approach.positions) - 1
+    leg = stalled_leg(approach, joints) + 1
+    where = ", the final descent" if leg == legs else ""
+    error = f"{error} (stopped on leg {leg} of {legs}{where})"
+    ok, why = arm.follow(motion.timed_back_off(back_off_path(approach, joints)))
     if not ok:
         return Execution(ActOutcome(False, arm.contact(), f"{error}; back-off: {why}"),
                          planned)
