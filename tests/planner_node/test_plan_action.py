@@ -212,8 +212,16 @@ def test_a_goal_beyond_the_queue_is_refused(client, valid_goal):
     while not feedback and time.monotonic() < deadline:
         time.sleep(0.01)
     assert feedback, "the long goal never started"
-    handles = [running] + [wait_future(client.send_goal_async(copy.deepcopy(valid_goal)), 10.0,
-                                       "goal response") for _ in range(2)]
+    # Goals accepted in the same instant have no order: rclpy starts their execute
+    # callbacks on a thread pool, and the one that takes the queue's place first waits
+    # (CI once saw the third sent take it). The second gets 0.5 s to take it (the long
+    # goal runs 2 s).
+    queued = wait_future(client.send_goal_async(copy.deepcopy(valid_goal)), 10.0,
+                         "goal response")
+    time.sleep(0.5)
+    refused = wait_future(client.send_goal_async(copy.deepcopy(valid_goal)), 10.0,
+                          "goal response")
+    handles = [running, queued, refused]
     results = [wait_future(h.get_result_async(), 60.0, "result").result for h in handles]
     codes = [r.error_code for r in results]
     assert codes == [Plan.Result.NONE, Plan.Result.NONE, Plan.Result.QUEUE_FULL], [
