@@ -244,9 +244,6 @@ class MotionPlanner:
                 break
             probes += 1
             joints = segment.positions[-1]
-        else:
-            if touching():
-                stop = "contact"
         executed = action if joints is action.joint_goal else self.stopped_at(action, joints)
         return Descent(executed, probes, stop)
 

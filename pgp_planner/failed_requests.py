@@ -8,6 +8,7 @@ pickle; scripts/replay_plan_request.py plans it again and tests every particle.
 
 from __future__ import annotations
 
+import os
 import pickle
 import time
 from dataclasses import dataclass
@@ -21,6 +22,13 @@ class FailedRequest:
     request: PlanRequest
     error: str
     scenario: str
+
+
+def failed_request_folder(template: str) -> Path:
+    """The folder a template such as "${ROS_LOG_DIR}/failed_plans" names: environment
+    variables expanded, an unset ROS_LOG_DIR taken as ROS's default ~/.ros/log."""
+    log_dir = os.environ.get("ROS_LOG_DIR") or str(Path.home() / ".ros" / "log")
+    return Path(os.path.expandvars(template.replace("${ROS_LOG_DIR}", log_dir)))
 
 
 def save_failed_request(folder: Path, failed: FailedRequest) -> Path:

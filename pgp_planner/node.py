@@ -9,10 +9,8 @@ action so far; the goal's deadline bounds the search's wall time.
 
 from __future__ import annotations
 
-import os
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 from pgp_interfaces.action import Plan
 from pgp_interfaces.msg import RootChild
@@ -20,7 +18,11 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
-from pgp_planner.failed_requests import FailedRequest, save_failed_request
+from pgp_planner.failed_requests import (
+    FailedRequest,
+    failed_request_folder,
+    save_failed_request,
+)
 from pgp_planner.plan_request import METHODS, ModelUnavailableError, UnknownMethodError
 from pgp_planner.pomcpow import (
     InvalidBudgetError,
@@ -149,14 +151,12 @@ class PlannerNode(Node):
         return result
 
     def _save_failed(self, request, error: str) -> None:
-        folder = self.node_config.failed_request_dir
-        if not folder:
+        template = self.node_config.failed_request_dir
+        if not template:
             return
-        log_dir = os.environ.get("ROS_LOG_DIR") or str(Path.home() / ".ros" / "log")
-        folder = Path(os.path.expandvars(folder.replace("${ROS_LOG_DIR}", log_dir)))
         try:
-            path = save_failed_request(folder, FailedRequest(request, error,
-                                                             self.config.scenario))
+            path = save_failed_request(failed_request_folder(template),
+                                       FailedRequest(request, error, self.config.scenario))
         except OSError as err:
             self.get_logger().warning(f"could not save the failed request: {err}")
             return
