@@ -13,9 +13,14 @@ class ExecutorConfig:
     """Default guidance for Fetch goals that leave it empty."""
     num_simulations: int = 30
     """Default simulations per planning call."""
+    max_num_simulations: int = 10000
+    """Most simulations per planning call a Fetch goal may ask for (more: INVALID_GOAL):
+    a uint32 asks for up to 4e9, days of search."""
     plan_deadline_s: float = 60.0
     """Wall-time limit of one planning call."""
     max_steps: int = 8
+    max_horizon: int = 100
+    """Most max_steps (actions) a Fetch goal may ask for (more: INVALID_GOAL)."""
     max_failed_attempts: int = 3
     planner_silence_s: float = 15.0
     """A planner that sends no feedback for this long (it sends one per simulation) is
@@ -47,3 +52,7 @@ class ExecutorConfig:
                      "belief_timeout_s", "update_resend_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
+        if self.num_simulations > self.max_num_simulations:
+            raise ValueError("num_simulations must be <= max_num_simulations")
+        if self.max_steps > self.max_horizon:
+            raise ValueError("max_steps must be <= max_horizon")

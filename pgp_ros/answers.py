@@ -44,7 +44,7 @@ def answered_goal(result_type: type, unknown_code: int) -> Callable:
             async def guarded_async(self, goal_handle):
                 try:
                     return await execute(self, goal_handle)
-                except Exception as err:  # noqa: BLE001 - nothing escapes unanswered
+                except Exception as err:  # nothing escapes unanswered
                     return _unknown_result(self, goal_handle, result_type, unknown_code, err)
 
             return guarded_async
@@ -53,7 +53,7 @@ def answered_goal(result_type: type, unknown_code: int) -> Callable:
         def guarded(self, goal_handle):
             try:
                 return execute(self, goal_handle)
-            except Exception as err:  # noqa: BLE001 - the point: nothing escapes unanswered
+            except Exception as err:  # the point: nothing escapes unanswered
                 return _unknown_result(self, goal_handle, result_type, unknown_code, err)
 
         return guarded
@@ -67,26 +67,37 @@ def _unknown_result(node: Any, goal_handle: Any, result_type: type, code: int,
     node.get_logger().error(f"{reason}\n{traceback.format_exc()}")
     result = result_type()
     result.error_code, result.error_msg = code, reason
-    _finish(goal_handle)
+    try:
+        _finish(goal_handle)
+    except Exception as late:  # the result below must still go out
+        node.get_logger().error(f"could not end the goal: {unexpected_reason(late)}")
     return result
 
 
-def answered_request(unknown_code: int) -> Callable:
+def answered_request(unknown_code: int | None = None) -> Callable:
     """Decorate a node's service callback ``(self, request, response) -> response``: an
     exception that escapes it answers ``response`` with ``success = False`` (where the
-    type has it), ``unknown_code`` and the reason, instead of no answer."""
+    type has it), ``unknown_code`` in ``error_code`` and the reason in ``error_msg``,
+    instead of no answer. A type without ``error_msg`` (std_srvs/Trigger,
+    SetBool) gets the reason in ``message``; one without ``error_code`` takes
+    ``unknown_code = None``."""
 
     def wrap(serve: Callable) -> Callable:
         @functools.wraps(serve)
         def guarded(self, request, response):
             try:
                 return serve(self, request, response)
-            except Exception as err:  # noqa: BLE001 - the point: nothing escapes unanswered
+            except Exception as err:  # the point: nothing escapes unanswered
                 reason = unexpected_reason(err)
                 self.get_logger().error(f"{reason}\n{traceback.format_exc()}")
                 if hasattr(response, "success"):
                     response.success = False
-                response.error_code, response.error_msg = unknown_code, reason
+                if unknown_code is not None:
+                    response.error_code = unknown_code
+                if hasattr(response, "error_msg"):
+                    response.error_msg = reason
+                else:
+                    response.message = reason
                 return response
 
         return guarded

@@ -20,12 +20,17 @@ class SimBridgeConfig:
     real_time_factor: float = 1.0  # simulated seconds per wall second
     goal_tolerance: float = 0.01  # rad, largest joint error accepted at a trajectory's end
     settle_timeout: float = 1.0  # s of simulated time allowed to reach the tolerance
-
+    max_trajectory_points: int = 10000
+    """Most points a FollowTrajectory goal may have (more: INVALID_POSITIONS); the
+    tracker interpolates over all of them on every physics step. The executor's
+    trajectories have tens."""
 
     def __post_init__(self) -> None:
         for name in ("camera_rate_hz", "joint_state_rate_hz", "ground_truth_rate_hz",
                      "clock_rate_hz", "real_time_factor", "goal_tolerance", "settle_timeout"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.max_trajectory_points < 1:
+            raise ValueError("max_trajectory_points must be >= 1")
         if self.image_width < 8 or self.image_height < 8:
             raise ValueError("image_width and image_height must be >= 8")
