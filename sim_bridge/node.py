@@ -4,6 +4,9 @@ Publishes /camera/color/image_raw (rgb8), /camera/depth/image_raw (32FC1, metres
 /camera/camera_info, /joint_states, /suction/state and /clock; serves the FollowTrajectory action
 /arm_controller/follow_trajectory, the SetSuction service /suction/set and the ResetScene
 service /sim/reset. Ground truth goes only to /sim/ground_truth (evaluation only).
+Every goal and request is answered with a code and a reason: requests are checked at the
+door (pgp_ros.validation), and an exception that still escapes a callback answers with
+the interface's UNKNOWN code and the exception's text (pgp_ros.answers).
 """
 
 from __future__ import annotations
@@ -23,11 +26,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
+from pgp_ros.answers import answered_goal, answered_request
 from pgp_ros.images import camera_info, numpy_to_image
 from pgp_ros.params import declare_config
 from pgp_ros.spin import run_node
 from pgp_ros.time import to_duration, to_time
-from pgp_ros.validation import JointLimits, MessageRejected, trajectory_plan
+from pgp_ros.validation import JointLimits, MessageRejected, scenario_name, trajectory_plan
 from pgp_ros.world_msgs import ground_truth_msg
 from pgp_world import SCENARIOS, SceneGenerationError, UnknownScenarioError
 from sim_bridge.config import SimBridgeConfig
@@ -148,11 +152,13 @@ class SimBridgeNode(Node):
         self.truth_pub.publish(ground_truth_msg(self.sim.ground_truth(), stamp))
 
     # --- action and services ---
+    @answered_goal(FollowTrajectory.Result, FollowTrajectory.Result.UNKNOWN)
     def _execute_trajectory(self, goal_handle) -> FollowTrajectory.Result:
         result = FollowTrajectory.Result()
         names = list(goal_handle.request.trajectory.joint_names)
         try:
-            plan = trajectory_plan(goal_handle.request.trajectory, self.limits)
+            plan = trajectory_plan(goal_handle.request.trajectory, self.limits,
+                                   self.config.max_trajectory_points)
         except MessageRejected as err:
             self.get_logger().warning(f"trajectory rejected: {err.reason}")
             result.error_code, result.error_msg = err.code, err.reason
@@ -174,7 +180,8 @@ class SimBridgeNode(Node):
         execution.done.wait(1.0)
         result.success = execution.status is TrajectoryStatus.SUCCEEDED
         result.error_code = _STATUS_CODES.get(execution.status, FollowTrajectory.Result.UNKNOWN)
-        result.error_msg = execution.message
+        result.error_msg = execution.message or (
+            "" if result.success else f"trajectory ended without a status ({execution.status})")
         if execution.final_positions is not None:
             result.final_positions = execution.final_positions[order].tolist()
         if execution.status is TrajectoryStatus.CANCELED:
@@ -185,6 +192,7 @@ class SimBridgeNode(Node):
             goal_handle.abort()
         return result
 
+    @answered_request(SetSuction.Response.UNKNOWN)
     def _set_suction(self, request, response):
         outcome = self.sim.set_suction(bool(request.enable))
         response.success, response.grasp_contact = outcome.success, outcome.grasp_contact
@@ -198,9 +206,13 @@ class SimBridgeNode(Node):
         response.error_msg = outcome.reason
         return response
 
+    @answered_request(ResetScene.Response.UNKNOWN)
     def _reset_scene(self, request, response):
         try:
-            state = self.sim.reset(request.scenario, int(request.seed))
+            scenario = scenario_name(request.scenario, SCENARIOS)
+            state = self.sim.reset(scenario, int(request.seed))
+        except MessageRejected as err:
+            response.error_code, response.error_msg = err.code, err.reason
         except UnknownScenarioError:
             response.error_code = ResetScene.Response.UNKNOWN_SCENARIO
             response.error_msg = f"unknown scenario {request.scenario!r}; known: {list(SCENARIOS)}"
@@ -210,7 +222,7 @@ class SimBridgeNode(Node):
         else:
             response.success, response.num_objects = True, len(state.objects)
             self._publish_truth(to_time(self.sim.sim_time))
-            self.get_logger().info(f"scene reset: {request.scenario} seed {request.seed}")
+            self.get_logger().info(f"scene reset: {scenario} seed {request.seed}")
             return response
         self.get_logger().warning(f"reset rejected: {response.error_msg}")
         return response

@@ -26,12 +26,13 @@ pytestmark = pytest.mark.ros
 
 WIDTH, HEIGHT, RATE = 160, 120, 10.0
 SCENARIO, SEED = "known_classes", 3
+MAX_POINTS = 100  # the node's max_trajectory_points here
 
 
 @pytest.fixture(scope="module")
 def sim_bridge(domain, tmp_path_factory) -> Iterator[NodeProcess]:
     params = {"scenario": SCENARIO, "seed": SEED, "image_width": WIDTH, "image_height": HEIGHT,
-              "camera_rate_hz": RATE}
+              "camera_rate_hz": RATE, "max_trajectory_points": MAX_POINTS}
     node = NodeProcess("sim_bridge.node", "sim_bridge", params, domain.domain_id,
                        tmp_path_factory.mktemp("sim_bridge"))
     yield node
@@ -211,6 +212,20 @@ def test_bad_timing_and_empty_trajectories_are_rejected(streams, trajectory_clie
     assert result.error_code == FollowTrajectory.Result.EMPTY_TRAJECTORY
 
 
+def test_a_trajectory_over_the_size_limit_is_rejected_and_the_node_keeps_serving(
+    streams, trajectory_client
+):
+    names = list(streams["joints"].messages[-1].name)
+    q = list(streams["joints"].messages[-1].position)
+    points = [(0.01 * (i + 1), q) for i in range(MAX_POINTS + 1)]
+    _, result = run_trajectory(trajectory_client, names, points)
+    assert not result.success
+    assert result.error_code == FollowTrajectory.Result.INVALID_POSITIONS
+    assert f"at most {MAX_POINTS}" in result.error_msg
+    _, result = run_trajectory(trajectory_client, names, points[:MAX_POINTS])
+    assert result.success, result.error_msg
+
+
 def test_cancel_stops_the_arm(streams, trajectory_client):
     names = list(streams["joints"].messages[-1].name)
     q = np.array(streams["joints"].messages[-1].position)
@@ -248,6 +263,17 @@ def test_unknown_scenario_is_rejected_and_the_node_keeps_serving(ros_client):
     assert "known_classes" in response.error_msg
     assert reset(ros_client, "unknown_classes", 1).success
     assert reset(ros_client).success
+
+
+@pytest.mark.parametrize("name", ["knöwn_classes", "known_classes\u202e", " known_classes",
+                                  "\U0001f600" * 5000, ""],
+                         ids=["non-ascii", "bidi-control", "space", "long-emoji", "empty"])
+def test_garbage_scenario_names_are_rejected_and_the_node_keeps_serving(ros_client, name):
+    response = reset(ros_client, name, 2**32 - 1)
+    assert not response.success
+    assert response.error_code == ResetScene.Response.UNKNOWN_SCENARIO
+    assert "known_classes" in response.error_msg and len(response.error_msg) < 200
+    assert reset(ros_client, SCENARIO, 2**32 - 1).success
 
 
 def test_suction_in_free_air_grasps_nothing(ros_client):
