@@ -2,6 +2,9 @@
 whole episode) on /pgp_executor/fetch; publishes its state on /executor/state and a line
 per executed step on /executor/steps (std_msgs/String). One goal at a time: a goal that
 arrives while another runs is aborted with its action's NODE/INVALID code and a reason.
+Goals are checked at the door (pgp_ros.validation: INVALID_ACTION / INVALID_GOAL with the
+reason); an exception that still escapes answers the goal with the action's UNKNOWN code
+and the exception's text (pgp_ros.answers), never rclpy's code 0.
 """
 
 from __future__ import annotations
@@ -29,11 +32,12 @@ from pgp_executor.motion import MotionPlanner
 from pgp_executor.ros_robot import RobotUnavailable, RosRobot
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.plan_request import METHODS
+from pgp_ros.answers import answered_goal
 from pgp_ros.fetch_msgs import action_from_msg, action_to_msg
 from pgp_ros.params import declare_config
 from pgp_ros.spin import run_node
 from pgp_ros.time import to_seconds
-from pgp_ros.validation import JointLimits
+from pgp_ros.validation import JointLimits, MessageRejected, execute_goal, fetch_goal
 from pgp_world.motion import MotionConfig
 
 FETCH_CODES = {
@@ -63,7 +67,8 @@ class ExecutorNode(Node):
             FetchConfig(motion=MotionConfig(planning_time_s=self.config.motion_planning_time_s)),
             scenario=self.config.scenario)
         world = motion.domain.world
-        limits = JointLimits(world.arm_joint_names, world.joint_lower, world.joint_upper)
+        self.limits = limits = JointLimits(world.arm_joint_names, world.joint_lower,
+                                           world.joint_upper)
         self.robot = RosRobot(self, self.config, motion, limits, ReentrantCallbackGroup())
         self.state_pub = self.create_publisher(String, "/executor/state", 10)
         self.steps_pub = self.create_publisher(String, "/executor/steps", 10)
@@ -81,8 +86,13 @@ class ExecutorNode(Node):
         self.state_pub.publish(String(data=state.value))
 
     # ----- Execute -----
+    @answered_goal(Execute.Result, Execute.Result.UNKNOWN)
     def _execute(self, goal_handle) -> Execute.Result:
         result = Execute.Result()
+        try:
+            execute_goal(goal_handle.request, self.limits)
+        except MessageRejected as err:
+            return self._abort(goal_handle, result, err.code, err.reason)
         with self._busy:
             belief = self.robot.latest("belief")
             if belief is None:
@@ -108,15 +118,22 @@ class ExecutorNode(Node):
             return result
         code = next((c for key, c in EXECUTE_CODES.items() if outcome.error.startswith(key)),
                     Execute.Result.UNKNOWN)
-        return self._abort(goal_handle, result, code, outcome.error)
+        return self._abort(goal_handle, result, code,
+                           outcome.error or "the action failed (no reason given)")
 
     # ----- Fetch -----
+    @answered_goal(Fetch.Result, Fetch.Result.UNKNOWN)
     def _fetch(self, goal_handle) -> Fetch.Result:
         goal, result = goal_handle.request, Fetch.Result()
+        try:
+            fetch_goal(goal, METHODS, self.config.max_num_simulations, self.config.max_horizon)
+        except MessageRejected as err:
+            return self._abort(goal_handle, result, err.code, err.reason)
         method = goal.method or self.config.method
-        if method not in METHODS:
+        if method not in METHODS:  # the server's default (its method parameter)
             return self._abort(goal_handle, result, Fetch.Result.INVALID_GOAL,
-                               f"unknown method {method!r}; known: {', '.join(METHODS)}")
+                               f"unknown default method {method!r} (parameter method); "
+                               f"known: {', '.join(METHODS)}")
         if not self._busy.acquire(blocking=False):
             return self._abort(goal_handle, result, Fetch.Result.INVALID_GOAL,
                                "another goal is running")
@@ -158,7 +175,8 @@ class ExecutorNode(Node):
         result.steps = len(episode.steps)
         result.history = list(robot.history)
         result.error_code = FETCH_CODES[episode.outcome]
-        result.error_msg = episode.message
+        result.error_msg = episode.message or (
+            "" if result.success else f"episode ended: {episode.outcome.value}")
         self.get_logger().info(f"episode ended: {episode.outcome.value} ({episode.message})")
         if result.success:
             goal_handle.succeed()

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
-from pgp_interfaces.action import Execute
+from pgp_interfaces.action import Execute, Fetch
 from pgp_interfaces.msg import Belief, GroundTruth, ManipulationAction, ObjectState, Particle
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -23,6 +23,7 @@ from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.types import FetchState, ObjectPose
 from pgp_planner.pomcpow import FastRng
 from pgp_ros.fetch_msgs import action_to_msg
+from pgp_ros.time import to_duration
 from pgp_world import World
 from pgp_world.transforms import quaternion_to_matrix
 from tests.ros_harness import NodeProcess, wait_for, wait_future
@@ -111,6 +112,52 @@ def test_impossible_actions_are_refused_with_their_code(execute):
                                place_position=Point(x=0.55, y=0.0, z=0.64))
     result = run(execute, place)
     assert result.error_code == Execute.Result.INVALID_ACTION and "nothing held" in result.error_msg
+
+
+def _bad(**fields) -> Execute.Goal:
+    goal = Execute.Goal(action=ManipulationAction(type=ManipulationAction.PICK, object_index=1))
+    for name, value in fields.items():
+        if name == "deadline":
+            goal.deadline = value
+        elif name == "contact_x":
+            goal.action.contact_point.x = value
+        else:
+            setattr(goal.action, name, value)
+    return goal
+
+
+def test_malformed_goals_are_refused_at_the_door_and_the_node_keeps_serving(
+    execute, ros_client, graph
+):
+    bad = {
+        "type": (_bad(type=5), "neither PICK"),
+        # A NaN contact used to be re-aimed at the object's face and picked.
+        "nan-contact": (_bad(contact_x=math.nan), "contact_point"),
+        "short-joint-goal": (_bad(joint_goal=[0.0, 1.0, 2.0]), "joint_goal has 3"),
+        "out-of-limit": (_bad(joint_goal=[20.0, 0.0, 0.0, 0.0, 0.0, 0.0]), "outside"),
+        "deadline": (_bad(deadline=to_duration(-1.0)), "deadline"),
+    }
+    for case, (goal, reason) in bad.items():
+        handle = wait_future(execute.send_goal_async(goal), 10.0, "acceptance")
+        result = wait_future(handle.get_result_async(), 20.0, "the refusal").result
+        assert result.error_code == Execute.Result.INVALID_ACTION, case
+        assert reason in result.error_msg, (case, result.error_msg)
+    fetch = RaceFreeActionClient(ros_client.node, Fetch, "/pgp_executor/fetch")
+    assert fetch.wait_for_server(timeout_sec=20.0), graph["pgp_executor"].log()
+    for goal, reason in [(Fetch.Goal(num_simulations=4_000_000_000), "num_simulations"),
+                         (Fetch.Goal(max_steps=100_000), "max_steps"),
+                         (Fetch.Goal(method="pgp\u00e9"), "unknown method"),
+                         (Fetch.Goal(deadline=to_duration(-2.5)), "deadline")]:
+        handle = wait_future(fetch.send_goal_async(goal), 10.0, "acceptance")
+        result = wait_future(handle.get_result_async(), 20.0, "the refusal").result
+        assert result.error_code == Fetch.Result.INVALID_GOAL, reason
+        assert reason in result.error_msg, result.error_msg
+    # Still serving: a well-formed action goes through to the motion planner's answer
+    # (and the next test's PICK succeeds).
+    far = ManipulationAction(type=ManipulationAction.PICK, object_index=1,
+                             contact_point=Point(x=2.0, y=0.0, z=0.7),
+                             contact_normal=Vector3(z=1.0))
+    assert run(execute, far).error_code == Execute.Result.NO_IK_SOLUTION
 
 
 def test_a_pick_grasps_and_lifts_the_object(execute, scene, ros_client):
