@@ -11,6 +11,8 @@
   published with header.stamp = the observation's colour-image stamp, so a caller can
   match answer to request.
 - /belief/reset (std_srvs/Trigger): forget the belief; the next detections rebuild it.
+  success False with the reason in message when it cannot (the worker has stopped, or
+  an unexpected error: pgp_ros.answers).
 - Out: /belief (Belief, frame "world", transient-local), /belief/markers (MarkerArray),
   /belief/errors (std_msgs/String: why an input was rejected; the node keeps serving),
   /belief/refused (pgp_interfaces/UpdateRefusal: an update not applied, stamped as its
@@ -50,6 +52,7 @@ from pgp_belief.particle_filter import FilterConfig, ParticleFilter
 from pgp_perception.geometry import CameraModel
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.types import FetchState
+from pgp_ros.answers import answered_request
 from pgp_ros.images import ImageFormatError, image_to_numpy
 from pgp_ros.params import declare_config
 from pgp_ros.seeds import stamp_seed
@@ -147,8 +150,14 @@ class BeliefNode(Node):
             if np.all(np.isfinite(q)):
                 self._joints = q
 
+    @answered_request()
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
+        if not self._worker.is_alive():
+            # The queued reset would never run: say so rather than "cleared".
+            response.success = False
+            response.message = "the belief worker has stopped; the belief cannot be cleared"
+            return response
         self._jobs.put(self._forget)
         response.success, response.message = True, "belief cleared"
         return response

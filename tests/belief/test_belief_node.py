@@ -19,6 +19,7 @@ from pgp_interfaces.msg import (
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header, String
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pgp_belief.generator import GeneratorConfig, check_particle
@@ -34,7 +35,7 @@ from pgp_world.config import CameraConfig
 from pgp_world.robot_description import ARM_JOINT_NAMES
 from pgp_world.world import REST_POSITIONS
 from tests.belief.scenes import scene, true_yaw
-from tests.ros_harness import NodeProcess, RosClient, wait_for
+from tests.ros_harness import NodeProcess, RosClient, wait_for, wait_future
 
 pytestmark = pytest.mark.ros
 PARTICLES = 6
@@ -223,3 +224,12 @@ def _send_until_answered(publisher, msg, answered, timeout: float, what,
                 return
             time.sleep(0.02)
     raise AssertionError(f"timed out after {timeout} s waiting for {what()}")
+
+
+def test_reset_answers_and_the_node_keeps_serving(belief_node, ros_client):
+    # Last in the module: the belief is forgotten (the next detections rebuild it).
+    client = ros_client.node.create_client(Trigger, "/belief/reset")
+    assert client.wait_for_service(timeout_sec=20.0), belief_node.log()
+    for _ in range(2):
+        response = wait_future(client.call_async(Trigger.Request()), 20.0, "the reset")
+        assert response.success and response.message == "belief cleared"
