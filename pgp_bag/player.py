@@ -10,6 +10,11 @@ from its timeline (bag receive times, i.e. the recording's wall clock): a tick e
 ``1 / clock_rate_hz`` wall seconds and one stamped exactly at each message's time just
 before it, so a sim-time node never sees a message from its future. Switch it off with
 ``clock=False`` (``--no-clock``).
+
+The bag is read and checked whole first (:func:`pgp_bag.reader.open_verified`: CRCs,
+counts, every message decodes); a damaged bag is refused in one line before anything
+is published. A bag recovered from a killed recorder is played only with
+``--allow-recovered``, and then with a warning that says how much was recovered.
 """
 
 from __future__ import annotations
@@ -158,6 +163,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--topics", nargs="+", default=[], help="default: every topic")
     parser.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
                         help="first wait up to S seconds for a subscriber on every topic")
+    parser.add_argument("--allow-recovered", action="store_true",
+                        help="play a bag recovered from a recorder that was killed (no "
+                             "metadata.yaml): what its complete chunks hold, with a warning")
     add_domain_argument(parser)
     args = parser.parse_args(remove_ros_args(argv)[1:])
     if not args.rate > 0:
@@ -183,10 +191,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     join_domain(args.domain_id, Path("logs/ros"))
     try:
-        bag = open_verified(args.bag)
+        bag = open_verified(args.bag, allow_recovered=args.allow_recovered)
     except BagError as err:
         print(f"play_bag: {err}", file=sys.stderr)
         return 1
+    if bag.warning:
+        print(f"play_bag: warning: {bag.warning}", file=sys.stderr, flush=True)
     stop = stop_event_on_signals()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = Node("bag_player")

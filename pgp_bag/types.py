@@ -1,9 +1,11 @@
 """Message types a bag may hold: Jazzy's standard set plus ours, from their .msg text.
 
-rosbags needs a type's definition to write the bag's schema and to decode; rclpy needs
-the generated Python class to subscribe and publish raw bytes. Both are looked up here.
-Only ``pkg/msg/*`` types are recordable: rosbags cannot write schemas of action parts
-(``*/action/*_FeedbackMessage``), so the recorder leaves action topics out.
+A bag's mcap schema carries a type's definition text (encoding ``ros2msg``, the
+concatenated form ROS 2 tools write) and metadata.yaml its RIHS01 hash; both come from
+rosbags' typestore, which also decodes messages when a bag is verified. rclpy needs the
+generated Python class to subscribe and publish raw bytes. All three are looked up here.
+Only ``pkg/msg/*`` types are recordable: the typestore cannot make definitions of action
+parts (``*/action/*_FeedbackMessage``), so the recorder leaves action topics out.
 """
 
 from __future__ import annotations
@@ -47,6 +49,23 @@ def require_known(msgtype: str) -> None:
         raise BagTypeError(f"type {msgtype!r} is not a message type (pkg/msg/Name)")
     if msgtype not in project_typestore().fielddefs:
         raise BagTypeError(f"message type {msgtype!r} is unknown (not in Jazzy nor ours)")
+
+
+def message_definition(msgtype: str) -> tuple[str, str]:
+    """The ``ros2msg`` definition text of a known ``msgtype`` (with its dependencies, as
+    ROS 2 tools store it in an mcap schema) and its RIHS01 type hash."""
+    require_known(msgtype)
+    store = project_typestore()
+    text, _ = store.generate_msgdef(msgtype, ros_version=2)
+    return text, store.hash_rihs01(msgtype)
+
+
+@cache
+def starts_with_header(msgtype: str) -> bool:
+    """True when a known ``msgtype``'s first field is a ``std_msgs/msg/Header``: its CDR
+    bytes then begin with the header's stamp (after the 4-byte encapsulation)."""
+    fields = project_typestore().fielddefs[msgtype][1]
+    return bool(fields) and fields[0][0] == "header" and fields[0][1][1] == "std_msgs/msg/Header"
 
 
 def message_class(msgtype: str) -> type:
