@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import struct
 import subprocess
 import sys
 from collections.abc import Callable
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from rosbags.rosbag2 import StoragePlugin, Writer
 
 from pgp_bag.errors import (
     BagError,
@@ -86,11 +88,20 @@ def _scribbled_mcap(bag: Path) -> None:
     path.write_bytes(bytes(data))
 
 
-def _unknown_type(bag: Path) -> None:
+def _renamed_type(bag: Path) -> None:
     def rename(meta: dict) -> None:
         meta["topics_with_message_count"][0]["topic_metadata"]["type"] = "nope_msgs/msg/Nope"
 
     _edit_metadata(bag, rename)
+
+
+def _unknown_type(bag: Path) -> None:
+    """A bag (written by rosbags, which takes any definition) of a type we do not know."""
+    shutil.rmtree(bag)
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/nope", "nope_msgs/msg/Nope", msgdef="int32 x",
+                                     rihs01="RIHS01_" + "0" * 64)
+        writer.write(conn, 1, b"\x00\x01\x00\x00\x07\x00\x00\x00")
 
 
 def _wrong_count(bag: Path) -> None:
@@ -98,21 +109,79 @@ def _wrong_count(bag: Path) -> None:
         for topic in meta["topics_with_message_count"]:
             if topic["topic_metadata"]["name"] == "/clock":
                 topic["message_count"] += 5
+        meta["message_count"] += 5
 
     _edit_metadata(bag, inflate)
 
 
+def _wrong_total(bag: Path) -> None:
+    _edit_metadata(bag, lambda m: m.update(message_count=m["message_count"] + 1))
+
+
+def _non_utf8_metadata(bag: Path) -> None:
+    path = bag / "metadata.yaml"
+    path.write_bytes(path.read_bytes().replace(b"rosbag2_bagfile_information", b"rosbag2_\xff"))
+
+
+def _metadata_wrong_type(bag: Path) -> None:
+    _edit_metadata(bag, lambda m: m.update(version="nine"))
+
+
+def _metadata_not_a_mapping(bag: Path) -> None:
+    (bag / "metadata.yaml").write_text("- just\n- a list\n")
+
+
+def _half_metadata(bag: Path) -> None:
+    path = bag / "metadata.yaml"
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _flipped_chunk_byte(bag: Path) -> None:
+    path = _mcap(bag)
+    data = bytearray(path.read_bytes())
+    offset, _ = _first_chunk(bytes(data))
+    data[offset + 200] ^= 0x10  # inside the first chunk's compressed records
+    path.write_bytes(bytes(data))
+
+
+def _flipped_message_index(bag: Path) -> None:
+    path = _mcap(bag)
+    data = bytearray(path.read_bytes())
+    offset, length = _first_chunk(bytes(data))
+    after = offset + 9 + length  # the message index records that follow the chunk
+    assert data[after] == 0x07
+    data[after + 9 + 2 + 4 + 3] ^= 0x01  # a byte of the first index entry's timestamp
+    path.write_bytes(bytes(data))
+
+
+def _first_chunk(data: bytes) -> tuple[int, int]:
+    """Offset and body length of the first chunk record of an mcap file."""
+    pos = 8
+    while data[pos] != 0x06:
+        pos += 9 + struct.unpack_from("<Q", data, pos + 1)[0]
+    return pos, struct.unpack_from("<Q", data, pos + 1)[0]
+
+
 DAMAGE = [
     (_no_metadata, BagMetadataError, "recorder was killed"),
-    (_garbage_metadata, BagMetadataError, "bad metadata.yaml"),
+    (_garbage_metadata, BagMetadataError, "bad metadata.yaml: not valid YAML"),
+    (_half_metadata, BagMetadataError, "bad metadata.yaml"),
+    (_non_utf8_metadata, BagMetadataError, "bad metadata.yaml: not UTF-8 text (byte 0xff"),
+    (_metadata_wrong_type, BagMetadataError, "version is 'nine' (str), expected int"),
+    (_metadata_not_a_mapping, BagMetadataError, "not a mapping"),
     (_metadata_without_topics, BagMetadataError, "topics_with_message_count"),
     (_future_version, BagMetadataError, "version 42"),
     (_no_mcap, BagStorageError, "missing"),
     (_empty_mcap, BagStorageError, "cut short or empty"),
     (_cut_mcap, BagStorageError, "cut short"),
     (_scribbled_mcap, BagStorageError, "corrupt"),
+    (_renamed_type, BagMetadataError, "the type nope_msgs/msg/Nope, the .mcap "),
     (_unknown_type, BagTypeError, "nope_msgs/msg/Nope"),
     (_wrong_count, BagMetadataError, "the storage holds"),
+    (_wrong_total, BagMetadataError, "the topics' counts add up to"),
+    (_flipped_chunk_byte, BagStorageError, "the chunk at byte"),
+    (_flipped_message_index, BagStorageError, "the data section's CRC-32"),
 ]
 
 

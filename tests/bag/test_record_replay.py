@@ -12,12 +12,15 @@ import os
 import signal
 import subprocess
 import sys
+import threading
+import time
 from collections import defaultdict
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState
 
@@ -179,18 +182,52 @@ def test_step_mode_and_synthesised_clock(recorded: Path, tmp_path: Path) -> None
         domain.lease.release()
 
 
-def test_recorder_killed_by_sigkill_leaves_a_rejected_bag(tmp_path: Path) -> None:
+def test_recorder_killed_by_sigkill_leaves_a_bag_recovered_to_its_last_chunk(
+    tmp_path: Path,
+) -> None:
     domain = _Domain(tmp_path / "ros")
+    bag = tmp_path / "killed"
+    client = RosClient(domain.lease.domain_id, name="kill_probe")
+    published: list[float] = []
+    stop = threading.Event()
     try:
-        bag = tmp_path / "killed"
-        recorder = domain.run("-m", "pgp_bag.recorder", "--output", str(bag))
-        with GraphProbe(domain.lease.domain_id, domain.env) as probe:
-            assert probe.spin_until(lambda: not probe.missing(["bag_recorder"]), 15.0)
-        # The node joins the graph a moment before it opens the bag.
-        wait_for(lambda: any(bag.glob("*.mcap")), 15.0, "the recorder's mcap file")
+        recorder = domain.run("-m", "pgp_bag.recorder", "--output", str(bag), "--topics",
+                              "/joint_states", "--chunk-size", "2048", "--chunk-period", "0.2")
+        publisher = client.node.create_publisher(JointState, "/joint_states", 100)
+        wait_for(lambda: publisher.get_subscription_count() > 0, 20.0, "the recorder")
+
+        def publish() -> None:
+            i = 0
+            while not stop.is_set():
+                published.append(float(i))
+                publisher.publish(JointState(name=["joint"], position=[float(i)]))
+                i += 1
+                time.sleep(0.01)
+
+        thread = threading.Thread(target=publish, daemon=True)
+        thread.start()
+        # Killed mid-stream, once a few chunks are on disk.
+        wait_for(lambda: any(p.stat().st_size > 8192 for p in bag.glob("*.mcap")), 30.0,
+                 "8 KiB of chunks")
         os.kill(recorder.pid, signal.SIGKILL)
         recorder.wait(timeout=10)
+        stop.set()
+        thread.join(timeout=5)
     finally:
+        stop.set()
+        client.close()
         domain.lease.release()
-    with pytest.raises(BagMetadataError, match="recorder was killed before closing the bag"):
-        BagReader(bag)
+    assert not (bag / "metadata.yaml").exists()
+    with BagReader(bag) as reader:
+        assert reader.recovered and "cut short" in reader.warning
+        recovered = [deserialize_message(m.data, JointState).position[0]
+                     for m in reader.messages()]
+        assert f"Recovered {len(recovered)} messages" in reader.warning
+        print(reader.warning)
+    assert 0 < len(recovered) < len(published)
+    first = published.index(recovered[0])
+    assert recovered == published[first:first + len(recovered)]  # whole, in order, unchanged
+    with pytest.raises(BagMetadataError, match="recorder was killed"):
+        open_verified(bag)
+    with open_verified(bag, allow_recovered=True) as reader:
+        assert reader.message_count == len(recovered)
