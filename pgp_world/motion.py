@@ -11,7 +11,8 @@ joint step in radians (`check_step`), fine enough that no path crosses a 2 cm sh
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable
+import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,9 +55,13 @@ def densify(path: np.ndarray, step: float) -> np.ndarray:
 class CollisionChecker:
     """Validity of arm configurations in a World's current scene."""
 
-    def __init__(self, world: World, config: MotionConfig | None = None) -> None:
+    def __init__(self, world: World, config: MotionConfig | None = None,
+                 stop_requested: Callable[[], bool] | None = None) -> None:
         self.world = world
         self.config = config or MotionConfig()
+        self.stop_requested = stop_requested
+        """Ends an RRTConnect query early (no path) when it returns True: a search that
+        was canceled or ran out of time must not wait out planning_time_s."""
         self._pedestal = world.fixtures.pedestal
 
     def collides(self, q: np.ndarray, allowed: Iterable[int] = ()) -> bool:
@@ -94,9 +99,13 @@ class CollisionChecker:
 class MotionPlanner:
     """Collision-free joint paths: the straight segment when it is free, else RRTConnect."""
 
-    def __init__(self, world: World, config: MotionConfig | None = None) -> None:
+    def __init__(self, world: World, config: MotionConfig | None = None,
+                 stop_requested: Callable[[], bool] | None = None) -> None:
         self.world = world
         self.config = config or MotionConfig()
+        self.stop_requested = stop_requested
+        """Ends an RRTConnect query early (no path) when it returns True: a search that
+        was canceled or ran out of time must not wait out planning_time_s."""
         self.checker = CollisionChecker(world, self.config)
         self._space = ob.RealVectorStateSpace(6)
         bounds = ob.RealVectorBounds(6)
@@ -144,7 +153,7 @@ class MotionPlanner:
             planner = og.RRTConnect(self._info)
             planner.setProblemDefinition(problem)
             planner.setup()
-            solved = planner.solve(self.config.planning_time_s)
+            solved = planner.solve(self._termination())
             if not solved or not problem.hasExactSolution():
                 return None
             path = problem.getSolutionPath()
@@ -156,6 +165,12 @@ class MotionPlanner:
         finally:
             ou.setLogLevel(level)
         return waypoints
+
+    def _termination(self) -> ob.PlannerTerminationCondition | float:
+        if self.stop_requested is None:
+            return self.config.planning_time_s
+        end, stop = time.monotonic() + self.config.planning_time_s, self.stop_requested
+        return ob.PlannerTerminationCondition(lambda: time.monotonic() >= end or stop())
 
     def _state(self, q: np.ndarray) -> ob.State:
         state = self._space.allocState()

@@ -31,6 +31,13 @@ def interruptible(must_stop: Callable[[], bool]) -> Iterator[None]:
         _current.must_stop = previous
 
 
+def stop_requested() -> bool:
+    """Whether the search running in this thread must stop, without raising: for loops in
+    code that cannot raise through (an OMPL termination condition)."""
+    must_stop = getattr(_current, "must_stop", None)
+    return must_stop is not None and bool(must_stop())
+
+
 def checkpoint() -> None:
     """Raise SimulationInterrupted if the search running in this thread must stop."""
     must_stop = getattr(_current, "must_stop", None)

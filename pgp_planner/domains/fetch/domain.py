@@ -22,7 +22,7 @@ from pgp_planner.domains.fetch.scene import SceneKey, ensure_scene, load_state
 from pgp_planner.domains.fetch.transition import applicable, execute, failed_state
 from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, FetchState
 from pgp_planner.pomcpow.domain import ParticleBelief
-from pgp_planner.pomcpow.interrupt import checkpoint
+from pgp_planner.pomcpow.interrupt import checkpoint, stop_requested
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.config import WorldConfig
 from pgp_world.motion import MotionPlanner
@@ -37,7 +37,7 @@ class FetchDomain:
         self.config = config or FetchConfig()
         self.scenario = scenario
         self.world = World(WorldConfig(camera=self.config.camera))
-        self.planner = MotionPlanner(self.world, self.config.motion)
+        self.planner = MotionPlanner(self.world, self.config.motion, stop_requested)
         self._scene: SceneKey | None = None
 
     def show(self, state: FetchState) -> None:

@@ -9,6 +9,8 @@ PLACE: a centre in the goal (place_goal_probability, when the held object is the
 particle's target) or else in the cabinet, and a yaw change; the released object must be
 clear of everything, then the same IK / descent / motion checks.
 Both assume the World shows the particle (scene.load_state) and leave its arm moved.
+Every try begins with a checkpoint(), so a cancel stops a sampler between tries (and
+an OMPL query through the motion planner's stop test) instead of after all of them.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import pybullet as p
 
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction, FetchState
+from pgp_planner.pomcpow.interrupt import checkpoint
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, SHELF_TOP
 from pgp_world.motion import MotionPlanner
@@ -148,6 +151,7 @@ def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: Fa
         top_z = float(pose.position[2] + pose.size[2] / 2)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         for _ in range(config.pick_tries):
+            checkpoint()
             local = np.array([_uniform(rng, -0.5, 0.5) * pose.size[0],
                               _uniform(rng, -0.5, 0.5) * pose.size[1]])
             xy = pose.position[:2] + np.array([c * local[0] - s * local[1],
@@ -205,6 +209,7 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
     goal_probability = config.place_goal_probability if held.is_target else 0.0
     goal_probability = 1.0 if goal_only else goal_probability
     for _ in range(config.place_tries):
+        checkpoint()
         if rng.random() < goal_probability:
             center, half, surface = GOAL_CENTER, config.place_goal_half_extent, GOAL_TOP
         else:
