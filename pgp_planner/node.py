@@ -1,29 +1,50 @@
 """pgp_planner: the Plan action server (/pgp_planner/plan) over the planning service.
 
-Goals are checked at the door (pgp_ros.plan_validation) and rejected with a Plan error
-code; valid goals are served one at a time in arrival order, up to max_queue waiting
-(more are aborted with QUEUE_FULL). Feedback reports the simulations done and the best
-root action so far; cancel stops the search within one simulation and returns the best
-action so far; the goal's deadline bounds the search's wall time.
+Start-up: the server answers within about a second of the process starting; the
+planning service (torch, PyBullet, the networks) loads in a thread behind it, goals
+accepted meanwhile wait, and /pgp_planner/status (diagnostic_msgs/DiagnosticStatus,
+latched) says "loading", "serving" or why loading failed. A restarted planner thus
+takes goals again at once and plans them once it has loaded.
+
+Goals: the cheap checks (method, budget, sizes, joints) come first and refuse a goal
+with its Plan code before it waits; valid goals are served one at a time in arrival
+order, up to max_queue waiting as entries of a GoalLine (no waiting goal holds an
+executor thread, so cancels, new goals and QUEUE_FULL are answered at once). A goal's
+turn converts its belief (checking cancel and deadline as it goes), then searches.
+Feedback reports the simulations done and the best root action so far; cancel stops
+the search within one sampler try and returns the best action so far; the deadline
+bounds conversion and search together. Any error not foreseen ends the goal with
+UNKNOWN and the exception's text.
 """
 
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+import threading
+import time
+import uuid
+from dataclasses import dataclass, replace
 
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from pgp_interfaces.action import Plan
 from pgp_interfaces.msg import RootChild
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from pgp_planner.failed_requests import (
     FailedRequest,
     failed_request_folder,
     save_failed_request,
 )
-from pgp_planner.plan_request import METHODS, ModelUnavailableError, UnknownMethodError
+from pgp_planner.plan_request import (
+    METHODS,
+    HistoryTooLongError,
+    ModelUnavailableError,
+    UnknownMethodError,
+)
+from pgp_planner.planner_config import PlannerConfig, check_method
 from pgp_planner.pomcpow import (
     InvalidBudgetError,
     NoFeasibleActionError,
@@ -32,13 +53,13 @@ from pgp_planner.pomcpow import (
     PlannerError,
     SearchStoppedError,
 )
-from pgp_planner.service import FetchPlanner, PlannerConfig, Progress, root_summary
+from pgp_ros.answers import answered_goal
 from pgp_ros.fetch_msgs import action_to_msg
-from pgp_ros.goal_queue import GoalQueue
+from pgp_ros.goal_queue import Admission, GoalLine
 from pgp_ros.params import declare_config
-from pgp_ros.plan_validation import plan_request
+from pgp_ros.plan_validation import ConversionStopped, PlanLimits, check_goal, plan_request
 from pgp_ros.spin import run_node
-from pgp_ros.time import to_duration
+from pgp_ros.time import to_duration, to_seconds
 from pgp_ros.validation import JointLimits, MessageRejected
 
 # The core's typed errors, one Plan code each.
@@ -50,7 +71,12 @@ ERROR_CODES: dict[type[PlannerError], int] = {
     UnknownMethodError: Plan.Result.UNKNOWN_METHOD,
     ModelUnavailableError: Plan.Result.MODEL_UNAVAILABLE,
     SearchStoppedError: Plan.Result.CANCELED,
+    HistoryTooLongError: Plan.Result.INVALID_HISTORY,
 }
+STATUS_TOPIC = "/pgp_planner/status"
+CANCEL_SETTLE_S = 2.0
+"""A goal withdrawn from the line by its cancel is executed only to answer CANCELED;
+rclpy marks it canceling just after the cancel callback returns, which this bounds."""
 
 
 @dataclass(frozen=True)
@@ -58,7 +84,13 @@ class PlannerNodeConfig:
     """Node-level settings; the planning ones are PlannerConfig's (same parameter file)."""
 
     max_queue: int = 4
-    """Goals that may wait while one is being planned."""
+    """Goals that may wait while one is being planned (or while the planner loads)."""
+    max_particles: int = PlanLimits.max_particles
+    """Largest belief a goal may carry (more: GOAL_TOO_LARGE)."""
+    max_objects: int = PlanLimits.max_objects
+    """Most objects per particle (more: GOAL_TOO_LARGE)."""
+    max_history: int = PlanLimits.max_history
+    """Longest history a goal may carry (more: GOAL_TOO_LARGE)."""
     failed_request_dir: str = "${ROS_LOG_DIR}/failed_plans"
     """Where requests that found no feasible action (or a non-finite value) are saved for
     replay (pgp_planner/failed_requests.py); environment variables are expanded, an
@@ -67,6 +99,21 @@ class PlannerNodeConfig:
     def __post_init__(self) -> None:
         if self.max_queue < 0:
             raise ValueError("max_queue must be >= 0")
+        self.plan_limits()  # its own checks
+
+    def plan_limits(self) -> PlanLimits:
+        return PlanLimits(self.max_particles, self.max_objects, self.max_history)
+
+
+@dataclass(eq=False)
+class _Ticket:
+    """One accepted goal on its way through the line (compared by identity)."""
+
+    handle: object
+    answer: tuple[int, str] | None = None
+    """A refusal decided before the goal's turn: (Plan code, reason)."""
+    withdrawn: bool = False
+    """Canceled while it waited."""
 
 
 class PlannerNode(Node):
@@ -74,44 +121,155 @@ class PlannerNode(Node):
         super().__init__("pgp_planner")
         self.node_config = declare_config(self, PlannerNodeConfig)
         self.config = declare_config(self, PlannerConfig)
-        self.planner = FetchPlanner(self.config)
-        world = self.planner.domain.world
-        self.limits = JointLimits(world.arm_joint_names, world.joint_lower, world.joint_upper)
-        self.queue = GoalQueue(self.node_config.max_queue)
+        self.plan_limits = self.node_config.plan_limits()
+        self.planner = None
+        self.joint_limits: JointLimits | None = None
+        self._load_error = ""
+        self._boot_id = uuid.uuid4().hex
+        self.line: GoalLine[_Ticket] = GoalLine(self.node_config.max_queue, is_open=False)
+        self._tickets: dict[bytes, _Ticket] = {}
+        self._status = self.create_publisher(
+            DiagnosticStatus, STATUS_TOPIC,
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._publish_status(DiagnosticStatus.WARN, "loading")
         self._server = ActionServer(
             self, Plan, "/pgp_planner/plan", execute_callback=self._execute,
             goal_callback=lambda _goal: GoalResponse.ACCEPT,
-            cancel_callback=lambda _goal: CancelResponse.ACCEPT,
+            handle_accepted_callback=self._accepted,
+            cancel_callback=self._cancel,
             callback_group=ReentrantCallbackGroup(),
         )
+        self._loader = threading.Thread(target=self._load, name="planner-load", daemon=True)
+        self._loader.start()
         self.get_logger().info(
-            f"pgp_planner ready: scenario {self.config.scenario}, methods {list(METHODS)}, "
+            f"pgp_planner accepting goals (loading): scenario {self.config.scenario}, "
             f"max_queue {self.node_config.max_queue}")
 
-    def _execute(self, goal_handle) -> Plan.Result:
-        result = Plan.Result()
+    # ----- start-up -----
+    def _load(self) -> None:
+        """Build the planning service and its networks, then open the line."""
+        started = time.monotonic()
         try:
-            request = plan_request(goal_handle.request, self.limits,
-                                   self.config.max_simulations, METHODS)
+            from pgp_planner.service import FetchPlanner  # torch and PyBullet: seconds
+
+            planner = FetchPlanner(self.config)
+            for method in METHODS[1:]:
+                if getattr(self.config, f"model_{method}"):
+                    try:
+                        planner.guide(method)
+                    except ModelUnavailableError as err:
+                        self.get_logger().warning(str(err))
+            world = planner.domain.world
+            self.joint_limits = JointLimits(world.arm_joint_names, world.joint_lower,
+                                            world.joint_upper)
+            self.planner = planner
+        except Exception as err:  # the node stays up and answers why it cannot plan
+            self._load_error = f"the planner failed to load: {type(err).__name__}: {err}"
+            self.get_logger().error(self._load_error)
+            self._publish_status(DiagnosticStatus.ERROR, self._load_error)
+        else:
+            self.get_logger().info(
+                f"pgp_planner ready: scenario {self.config.scenario}, methods {list(METHODS)}, "
+                f"loaded in {time.monotonic() - started:.1f} s")
+            self._publish_status(DiagnosticStatus.OK, "serving")
+        self._start(self.line.open())
+
+    def _publish_status(self, level: bytes, message: str) -> None:
+        self._status.publish(DiagnosticStatus(
+            level=level, name="pgp_planner", message=message, hardware_id=self._boot_id,
+            values=[KeyValue(key="scenario", value=self.config.scenario),
+                    KeyValue(key="max_queue", value=str(self.node_config.max_queue))]))
+
+    # ----- the line -----
+    def _accepted(self, goal_handle) -> None:
+        """Check a new goal's size and fields, then start it, queue it or refuse it."""
+        ticket = _Ticket(goal_handle)
+        self._tickets[bytes(goal_handle.goal_id.uuid)] = ticket
+        try:
+            check_goal(goal_handle.request, self.joint_limits, self.config.max_simulations,
+                       METHODS, self.plan_limits)
+            check_method(self.config, goal_handle.request.method)
+        except MessageRejected as err:
+            ticket.answer = (err.code, err.reason)
+        except PlannerError as err:
+            ticket.answer = (ERROR_CODES[type(err)], str(err))
+        except Exception as err:  # answered, not lost: the execute callback reports it
+            ticket.answer = (Plan.Result.UNKNOWN, f"internal error: {type(err).__name__}: {err}")
+        if ticket.answer is None:
+            admission = self.line.offer(ticket)
+            if admission is Admission.WAIT:
+                return
+            if admission is Admission.FULL:
+                ticket.answer = (Plan.Result.QUEUE_FULL,
+                                 f"{self.node_config.max_queue} goals already wait")
+        goal_handle.execute()
+
+    def _cancel(self, goal_handle) -> CancelResponse:
+        ticket = self._tickets.get(bytes(goal_handle.goal_id.uuid))
+        if ticket is not None and self.line.withdraw(ticket):
+            ticket.withdrawn = True
+            goal_handle.execute()  # only to answer CANCELED
+        return CancelResponse.ACCEPT
+
+    def _start(self, ticket: _Ticket | None) -> None:
+        if ticket is not None:
+            ticket.handle.execute()
+
+    # ----- a goal's turn (or its answer) -----
+    @answered_goal(Plan.Result, Plan.Result.UNKNOWN)
+    def _execute(self, goal_handle) -> Plan.Result:
+        ticket = self._tickets.pop(bytes(goal_handle.goal_id.uuid))
+        result = Plan.Result()
+        if ticket.answer is not None:
+            return self._abort(goal_handle, result, *ticket.answer)
+        if ticket.withdrawn:
+            settle = time.monotonic() + CANCEL_SETTLE_S
+            while not goal_handle.is_cancel_requested and time.monotonic() < settle:
+                time.sleep(0.005)
+            return self._abort(goal_handle, result, Plan.Result.CANCELED, "canceled while queued")
+        try:
+            return self._serve(goal_handle, result)
+        finally:
+            self._start(self.line.finish(ticket))
+
+    def _serve(self, goal_handle, result: Plan.Result) -> Plan.Result:
+        if self.planner is None:
+            return self._abort(goal_handle, result, Plan.Result.MODEL_UNAVAILABLE,
+                               self._load_error or "the planner is not loaded")
+        goal = goal_handle.request
+        deadline_s = to_seconds(goal.deadline)
+        end = time.monotonic() + deadline_s if deadline_s > 0 else None
+
+        def must_stop() -> bool:
+            return goal_handle.is_cancel_requested or (end is not None
+                                                       and time.monotonic() >= end)
+
+        try:
+            request = plan_request(goal, self.joint_limits, self.plan_limits, must_stop)
             self.planner.check(request)
         except MessageRejected as err:
             return self._abort(goal_handle, result, err.code, err.reason)
         except PlannerError as err:
             return self._abort(goal_handle, result, ERROR_CODES[type(err)], str(err))
-        token = goal_handle.goal_id.uuid.tobytes()
-        if not self.queue.enter(token):
-            return self._abort(goal_handle, result, Plan.Result.QUEUE_FULL,
-                               f"{self.node_config.max_queue} goals already wait")
-        try:
-            if not self.queue.wait_turn(token, lambda: goal_handle.is_cancel_requested):
-                result.error_code, result.error_msg = Plan.Result.CANCELED, "canceled while queued"
-                goal_handle.canceled()
-                return result
-            return self._plan(goal_handle, request, result)
-        finally:
-            self.queue.leave(token)
+        except ConversionStopped:
+            if goal_handle.is_cancel_requested:
+                return self._abort(goal_handle, result, Plan.Result.CANCELED,
+                                   "canceled while the belief was converted")
+            return self._abort(goal_handle, result, Plan.Result.DEADLINE_EXCEEDED,
+                               f"the deadline of {deadline_s:.3g} s passed while the belief "
+                               f"of {len(goal.belief.particles)} particles was converted")
+        if end is not None:
+            left = end - time.monotonic()
+            if left <= 0.0:
+                return self._abort(goal_handle, result, Plan.Result.DEADLINE_EXCEEDED,
+                                   f"the deadline of {deadline_s:.3g} s passed before the "
+                                   "search began")
+            request = replace(request, deadline_s=left)
+        return self._plan(goal_handle, request, result)
 
     def _plan(self, goal_handle, request, result: Plan.Result) -> Plan.Result:
+        from pgp_planner.service import Progress, root_summary
+
         def feedback(progress: Progress) -> None:
             msg = Plan.Feedback(simulations_done=progress.simulations,
                                 best_value=float(progress.best_value))
@@ -124,9 +282,7 @@ class PlannerNode(Node):
                                        on_progress=feedback)
         except PlannerError as err:
             if goal_handle.is_cancel_requested:
-                result.error_code, result.error_msg = Plan.Result.CANCELED, str(err)
-                goal_handle.canceled()
-                return result
+                return self._abort(goal_handle, result, Plan.Result.CANCELED, str(err))
             if isinstance(err, NoFeasibleActionError | NonFiniteValueError):
                 self._save_failed(request, str(err))
             return self._abort(goal_handle, result, ERROR_CODES.get(type(err), Plan.Result.UNKNOWN),
@@ -163,9 +319,14 @@ class PlannerNode(Node):
         self.get_logger().info(f"failed request saved: {path} (scripts/replay_plan_request.py)")
 
     def _abort(self, goal_handle, result: Plan.Result, code: int, reason: str) -> Plan.Result:
-        self.get_logger().warning(f"plan goal rejected ({code}): {reason}")
+        """End the goal with ``code`` and ``reason``: canceled when a cancel was asked for
+        (code CANCELED), aborted otherwise."""
+        self.get_logger().warning(f"plan goal ended ({code}): {reason}")
         result.error_code, result.error_msg = code, reason
-        goal_handle.abort()
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
         return result
 
 

@@ -20,6 +20,10 @@ class ModelUnavailableError(PlannerError):
     """A learned method was asked for but no network is loaded for it."""
 
 
+class HistoryTooLongError(PlannerError):
+    """A guided method was asked to plan after more steps than its networks can read."""
+
+
 @dataclass(frozen=True)
 class PlanRequest:
     """A checked Plan goal in the domain's own types."""

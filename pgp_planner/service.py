@@ -20,53 +20,12 @@ from pgp_planner.learning import hparams
 from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, load_fetch_networks
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.plan_request import (
-    METHODS,
+    HistoryTooLongError,
     ModelUnavailableError,
     PlanRequest,
-    UnknownMethodError,
 )
+from pgp_planner.planner_config import PlannerConfig, check_method
 from pgp_planner.pomcpow import POMCPOW, ROOT, SearchResult, SearchTree
-
-
-@dataclass(frozen=True)
-class PlannerConfig:
-    """Settings of the planning service (the planner node's parameters)."""
-
-    scenario: str = "known_classes"
-    """Which fetching domain the generative model simulates."""
-    check_every: int = 1
-    """Simulations between checks of cancel and deadline (fetch simulations are slow,
-    so every one: cancel then answers within one simulation)."""
-    max_simulations: int = 100_000
-    """Largest budget a goal may ask for."""
-    model_pgp: str = ""
-    """Checkpoint folders of the learned guidance per method ("" = not available)."""
-    model_sf_pgp: str = ""
-    model_igp: str = ""
-    """Each folder holds value.pt and policy.pt (pgp_planner.learning checkpoints with the
-    fetching image encoder); loaded on the method's first request, then kept."""
-
-    final_selection: str = "q"
-    """The root action a call returns (POMCPOWOptions.final_selection): "q" (the
-    paper's argmax Q) or "visits" (the most visited child). With the demo's 20
-    simulations "visits" fetched 1 of 5 default seeds, as "q" did (README)."""
-
-    prior_fraction: float = 0.0
-    """Share of a guided search's action proposals drawn from the domain's random sampler
-    instead of the policy network (NetworkGuide.prior_fraction)."""
-
-    goal_place_first: bool = True
-    """Guided searches: the first action proposed at a belief node where the cup holds a
-    target is a PLACE in the goal region (fetch_guide.GoalPlaceFirst); the unguided
-    sampler goes there in half its draws anyway."""
-
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.prior_fraction <= 1.0:
-            raise ValueError("prior_fraction must be in [0, 1]")
-        if self.check_every < 1 or self.max_simulations < 1:
-            raise ValueError("check_every and max_simulations must be >= 1")
-        if self.final_selection not in ("q", "visits"):
-            raise ValueError("final_selection must be 'q' or 'visits'")
 
 
 @dataclass(frozen=True)
@@ -105,13 +64,7 @@ class FetchPlanner:
 
     def check(self, request: PlanRequest) -> None:
         """Raise the typed error a request would meet, before it waits for its turn."""
-        if request.method not in METHODS:
-            raise UnknownMethodError(
-                f"unknown method {request.method!r}; known: {', '.join(METHODS)}")
-        if request.method != "unguided" and not getattr(self.config, f"model_{request.method}"):
-            raise ModelUnavailableError(
-                f"no network loaded for {request.method!r} (parameter model_{request.method}); "
-                "use 'unguided' or start the planner with a checkpoint")
+        check_method(self.config, request.method)
 
     def guide(self, method: str) -> NetworkGuide:
         """The method's network guide, loading its checkpoint folder on first use."""
@@ -125,6 +78,21 @@ class FetchPlanner:
             self.guides[method] = fetch_guide(self.domain, value, policy,
                                               self.config.prior_fraction)
         return self.guides[method]
+
+    def guided_depth(self, guide: NetworkGuide, method: str, history_steps: int,
+                     depth: int) -> int:
+        """The search depth a guided call can afford: the networks read at most
+        max_tokens = 2 L + 1 tokens (o0, then an action and an observation per step), the
+        executed history's and the tree's together. Raises HistoryTooLongError when not
+        even one step fits."""
+        tokens = min(guide.value.config.encoder.max_tokens,
+                     *([] if guide.policy is None else [guide.policy.config.encoder.max_tokens]))
+        readable = (tokens - 1) // 2
+        if history_steps + 1 > readable:
+            raise HistoryTooLongError(
+                f"a history of {history_steps} steps leaves no step the {method!r} networks "
+                f"can read (at most {readable} steps, {tokens} tokens)")
+        return min(depth, readable - history_steps)
 
     def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,
              on_progress: Callable[[Progress], None] | None = None) -> SearchResult:
@@ -142,6 +110,8 @@ class FetchPlanner:
         hooks = {}
         if request.method != "unguided":
             guide = self.guide(request.method)
+            options = replace(options, max_depth=self.guided_depth(
+                guide, request.method, len(request.history), options.max_depth))
             proposal = GoalPlaceFirst(self.domain, guide) if self.config.goal_place_first \
                 else guide
             hooks = {"proposal": proposal, "evaluator": guide}

@@ -1,0 +1,59 @@
+"""The planning service's settings (the planner node's parameters), apart from the
+service itself so that the node can declare them before it imports torch and PyBullet."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pgp_planner.plan_request import METHODS, ModelUnavailableError, UnknownMethodError
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of the planning service (the planner node's parameters)."""
+
+    scenario: str = "known_classes"
+    """Which fetching domain the generative model simulates."""
+    check_every: int = 1
+    """Simulations between checks of cancel and deadline (fetch simulations are slow,
+    so every one: cancel then answers within one simulation)."""
+    max_simulations: int = 100_000
+    """Largest budget a goal may ask for."""
+    model_pgp: str = ""
+    """Checkpoint folders of the learned guidance per method ("" = not available)."""
+    model_sf_pgp: str = ""
+    model_igp: str = ""
+    """Each folder holds value.pt and policy.pt (pgp_planner.learning checkpoints with the
+    fetching image encoder); loaded on the method's first request, then kept."""
+
+    final_selection: str = "q"
+    """The root action a call returns (POMCPOWOptions.final_selection): "q" (the
+    paper's argmax Q) or "visits" (the most visited child). With the demo's 20
+    simulations "visits" fetched 1 of 5 default seeds, as "q" did (README)."""
+
+    prior_fraction: float = 0.0
+    """Share of a guided search's action proposals drawn from the domain's random sampler
+    instead of the policy network (NetworkGuide.prior_fraction)."""
+
+    goal_place_first: bool = True
+    """Guided searches: the first action proposed at a belief node where the cup holds a
+    target is a PLACE in the goal region (fetch_guide.GoalPlaceFirst); the unguided
+    sampler goes there in half its draws anyway."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.prior_fraction <= 1.0:
+            raise ValueError("prior_fraction must be in [0, 1]")
+        if self.check_every < 1 or self.max_simulations < 1:
+            raise ValueError("check_every and max_simulations must be >= 1")
+        if self.final_selection not in ("q", "visits"):
+            raise ValueError("final_selection must be 'q' or 'visits'")
+
+
+def check_method(config: PlannerConfig, method: str) -> None:
+    """Raise the typed error a request for ``method`` would meet under ``config``."""
+    if method not in METHODS:
+        raise UnknownMethodError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+    if method != "unguided" and not getattr(config, f"model_{method}"):
+        raise ModelUnavailableError(
+            f"no network loaded for {method!r} (parameter model_{method}); "
+            "use 'unguided' or start the planner with a checkpoint")
