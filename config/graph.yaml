@@ -12,7 +12,9 @@
 #               yield the CPU to the planner (and sim_bridge's real-time loop) on 2 cores
 # use_sim_time is given to every node except clock_publisher (and the recorder).
 # record: a bag of the run in <output>/<run id>/ (mcap, rosbag2 metadata version 9);
-#   topics: all, or a list; exclude: topics left out of "all".
+#   topics: all, or a list; exclude: topics left out of "all";
+#   max_rate_hz: {topic: Hz} caps (the recording profile; a frame's colour, depth and
+#   camera_info share a cap, so they stay together); compression: zstd, lz4 or none.
 # Restart backoff, ready/stop time limits and the log folder (logs/<run id>/<node>.log)
 # have defaults: see pgp_launch/config.py.
 
@@ -66,3 +68,11 @@ record:
   topics: all
   exclude: [/parameter_events, /rosout]
   output: runs/bags
+  compression: zstd
+  # The camera at 1 Hz in the bag (5 Hz live), joint states at 5 Hz (25 live); /clock,
+  # the perception overlay, detections, beliefs and every executed step are kept whole.
+  max_rate_hz:
+    /camera/color/image_raw: 1.0
+    /camera/depth/image_raw: 1.0
+    /camera/camera_info: 1.0
+    /joint_states: 5.0

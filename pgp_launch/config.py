@@ -67,6 +67,10 @@ class RecordConfig:
     exclude: tuple[str, ...] = ("/parameter_events", "/rosout")
     # Each run writes <output>/<run id>/ (a rosbag2 folder: metadata.yaml + .mcap).
     output: Path = Path("runs/bags")
+    # The recording profile: per-topic rate caps in Hz (the recorder's --max-rate).
+    max_rate_hz: tuple[tuple[str, float], ...] = ()
+    # Chunk compression: zstd, lz4 or none (the recorder's --compression).
+    compression: str = "zstd"
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,9 @@ class GraphConfig:
             args += ["--topics", *self.record.topics]
         if self.record.exclude:
             args += ["--exclude", *self.record.exclude]
+        if self.record.max_rate_hz:
+            args += ["--max-rate", *(f"{t}:{hz:g}" for t, hz in self.record.max_rate_hz)]
+        args += ["--compression", self.record.compression]
         # Not respawned: a second recorder would need a second bag, which hides the gap.
         return NodeSpec(name=RECORDER_NODE, module=RECORDER_MODULE, respawn=False, args=tuple(args))
 
@@ -156,18 +163,27 @@ def _node(index: int, data: Any) -> NodeSpec:
 
 def _record(data: Any) -> RecordConfig:
     data = _mapping("record", data)
-    _check_keys("record", data, {"enable", "topics", "exclude", "output"})
+    _check_keys("record", data,
+                {"enable", "topics", "exclude", "output", "max_rate_hz", "compression"})
     topics = data.get("topics", "all")
     if topics == "all" or topics is None:
         topics = ()
     elif not isinstance(topics, list) or not all(isinstance(t, str) for t in topics):
         raise GraphConfigError("record.topics: expected 'all' or a list of topic names")
     defaults = RecordConfig()
+    rates = _mapping("record.max_rate_hz", data.get("max_rate_hz"))
+    if not all(isinstance(hz, int | float) and hz > 0 for hz in rates.values()):
+        raise GraphConfigError("record.max_rate_hz: expected {topic: rate in Hz > 0}")
+    compression = data.get("compression", defaults.compression)
+    if compression not in ("zstd", "lz4", "none"):
+        raise GraphConfigError("record.compression: expected zstd, lz4 or none")
     return RecordConfig(
         enable=bool(data.get("enable", False)),
         topics=tuple(topics),
         exclude=tuple(data.get("exclude", defaults.exclude)),
         output=Path(data.get("output", defaults.output)),
+        max_rate_hz=tuple((str(t), float(hz)) for t, hz in rates.items()),
+        compression=compression,
     )
 
 

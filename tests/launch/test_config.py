@@ -28,6 +28,19 @@ def test_sim_bridge_graph_starts_sim_bridge_and_records() -> None:
     assert "use_sim_time" not in config.node_parameters(sim)
 
 
+def test_the_demo_records_a_profile_with_compressed_chunks() -> None:
+    """The demo's recording profile reaches the recorder's command line."""
+    config = load_graph_config(REPO / "config" / "graph.yaml")
+    assert config.record.enable and config.record.compression == "zstd"
+    rates = dict(config.record.max_rate_hz)
+    assert rates["/camera/color/image_raw"] == rates["/camera/depth/image_raw"] == 1.0
+    args = config.recorder_spec(Path("/tmp/x")).args
+    caps = args[args.index("--max-rate") + 1:args.index("--compression")]
+    assert "/camera/color/image_raw:1" in caps and "/camera/camera_info:1" in caps
+    assert args[args.index("--compression") + 1] == "zstd"
+    assert "/clock" not in rates  # replays keep the simulation's own time whole
+
+
 def test_use_sim_time_goes_to_every_node_but_the_clock_publisher() -> None:
     config = parse_graph_config({
         "use_sim_time": True,
@@ -55,6 +68,10 @@ def test_use_sim_time_goes_to_every_node_but_the_clock_publisher() -> None:
         ({"nodes": [{"name": "a", "module": "m"}], "clock_publisher": "z"}, "clock_publisher"),
         ({"nodes": [{"name": "a", "module": "m"}], "record": {"topics": 3}}, "record.topics"),
         ({"nodes": [{"name": "a", "module": "m"}], "restart": {"delay": 1}}, "restart"),
+        ({"nodes": [{"name": "a", "module": "m"}], "record": {"max_rate_hz": {"/c": 0}}},
+         "record.max_rate_hz"),
+        ({"nodes": [{"name": "a", "module": "m"}], "record": {"compression": "gzip"}},
+         "record.compression"),
         ({"nodes": [{"name": "a", "module": "m", "nice": 25}]}, "'nice' must be an integer"),
         ({"nodes": [{"name": "a", "module": "m", "nice": "low"}]}, "'nice' must be an integer"),
     ],
