@@ -1,7 +1,10 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Fast DDS profile for pgp-fetch: traffic stays on this machine. A 16 MB shared-memory
      segment carries camera images in about 3 ms; UDP is limited to loopback; extra initial
-     discovery announcements make nodes match in well under a second. -->
+     discovery announcements make nodes match in well under a second: 40 at 50 ms (a 2 s
+     window). With 10 (0.5 s), a freshly started planner was matched by a running client
+     only at the next periodic announcement, 3.5 s after its start, in 5 of 8 starts;
+     with 40, 6 of 6 within 0.9 s (docs/hardening.md). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
@@ -28,7 +31,7 @@
         <builtin>
           <discovery_config>
             <initialAnnouncements>
-              <count>10</count>
+              <count>40</count>
               <period>
                 <sec>0</sec>
                 <nanosec>50000000</nanosec>

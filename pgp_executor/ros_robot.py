@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from pgp_interfaces.action import FollowTrajectory, Plan
 from pgp_interfaces.msg import (
     Belief,
@@ -54,6 +55,10 @@ class _Latest:
     count: int = 0
 
 
+PLANNER_STATUS_TOPIC = "/pgp_planner/status"
+"""The planner's latched diagnostic_msgs/DiagnosticStatus; hardware_id is its boot id."""
+
+
 class RosRobot:
     """Implements pgp_executor.loop.Robot for one node."""
 
@@ -67,7 +72,8 @@ class RosRobot:
         self.method, self.num_simulations = config.method, config.num_simulations
         self._lock = threading.Lock()
         self._frames: OrderedDict[tuple[int, int], list] = OrderedDict()
-        self._latest = {name: _Latest() for name in ("detections", "joints", "suction", "belief")}
+        self._latest = {name: _Latest() for name in ("detections", "joints", "suction", "belief",
+                                                      "planner")}
         group = callback_group
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(Image, "/camera/color/image_raw",
@@ -78,7 +84,8 @@ class RosRobot:
                 ("/perception/detections", DetectionArray, "detections", 10),
                 ("/joint_states", JointState, "joints", 10),
                 ("/suction/state", SuctionState, "suction", 10),
-                ("/belief", Belief, "belief", latched)):
+                ("/belief", Belief, "belief", latched),
+                (PLANNER_STATUS_TOPIC, DiagnosticStatus, "planner", latched)):
             node.create_subscription(msg_type, topic, self._keeper(name), qos,
                                      callback_group=group)
         self._refusals: OrderedDict[tuple[int, int], str] = OrderedDict()
@@ -118,6 +125,13 @@ class RosRobot:
             self._refusals[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = msg.reason
             while len(self._refusals) > 30:
                 self._refusals.popitem(last=False)
+
+    def _planner_boot(self) -> str:
+        """The running planner process's boot id from its latched status ("" before the
+        first): a new id while a goal is out means that goal died with the old process,
+        so the executor resends at once instead of waiting out planner_silence_s."""
+        status = self.latest("planner")
+        return "" if status is None else status.hardware_id
 
     def latest(self, name: str):
         with self._lock:
@@ -244,6 +258,7 @@ class RosRobot:
         goal.joint_state = JointState(name=names, position=self.joints().tolist())
         if not self.planner.wait_for_server(timeout_sec=self.config.answer_timeout_s):
             return PlanOutcome(None, error="the planner is not available")
+        boot = self._planner_boot()
         start = time.monotonic()
         heard = [time.monotonic()]  # the planner's feedback is its heartbeat
 
@@ -261,16 +276,23 @@ class RosRobot:
         result_future = handle.get_result_async()
         silence = self.config.planner_silence_s
 
-        def finished_or_silent() -> bool:
-            return result_future.done() or time.monotonic() - heard[0] > silence
+        def restarted() -> bool:
+            return boot != "" and self._planner_boot() != boot
+
+        def finished_silent_or_restarted() -> bool:
+            return result_future.done() or time.monotonic() - heard[0] > silence or restarted()
 
         try:
-            self._wait(finished_or_silent, self.config.plan_deadline_s + silence, "a plan")
+            self._wait(finished_silent_or_restarted, self.config.plan_deadline_s + silence,
+                       "a plan")
         except RobotUnavailable:
             handle.cancel_goal_async()
             raise
         if not result_future.done():
             handle.cancel_goal_async()
+            if restarted():
+                return PlanOutcome(None, error="the planner restarted during the call; "
+                                               "planning again with the new one")
             return PlanOutcome(None, error=f"the planner was silent for {silence:.0f} s "
                                            "(restarted?); planning again")
         result = result_future.result().result

@@ -29,7 +29,9 @@ class RestartPolicy:
     for ``reset_after_s`` is considered healthy again and its next restart is quick.
     """
 
-    initial_delay_s: float = 0.5
+    initial_delay_s: float = 0.1
+    """The first restart of a series comes almost at once: a killed planner must take
+    goals again within 2 s (scripts/benchmark_planner_recovery.py)."""
     factor: float = 2.0
     max_delay_s: float = 8.0
     reset_after_s: float = 10.0

@@ -74,6 +74,11 @@ ERROR_CODES: dict[type[PlannerError], int] = {
     HistoryTooLongError: Plan.Result.INVALID_HISTORY,
 }
 STATUS_TOPIC = "/pgp_planner/status"
+LOAD_GRACE_S = 1.5
+"""The loader waits this long before its imports, which hold the GIL for up to 0.5 s at a
+time: the executor first answers the goals sent to a restarted planner while the graph
+discovers it (about a second in the full graph on 2 cores), at the cost of serving that
+much later (docs/hardening.md)."""
 CANCEL_SETTLE_S = 2.0
 """A goal withdrawn from the line by its cancel is executed only to answer CANCELED;
 rclpy marks it canceling just after the cancel callback returns, which this bounds."""
@@ -148,6 +153,7 @@ class PlannerNode(Node):
     # ----- start-up -----
     def _load(self) -> None:
         """Build the planning service and its networks, then open the line."""
+        time.sleep(LOAD_GRACE_S)
         started = time.monotonic()
         try:
             from pgp_planner.service import FetchPlanner  # torch and PyBullet: seconds

@@ -98,9 +98,10 @@ def test_parameter_override_and_unknown_node() -> None:
         config.with_parameter("b", "y", 2)
 
 
-def test_backoff_doubles_from_half_a_second_up_to_the_cap() -> None:
+def test_backoff_doubles_from_a_tenth_of_a_second_up_to_the_cap() -> None:
     policy = RestartPolicy()
-    assert [policy.delay(n) for n in range(1, 7)] == [0.5, 1.0, 2.0, 4.0, 8.0, 8.0]
+    assert [policy.delay(n) for n in range(1, 9)] == pytest.approx(
+        [0.1, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4, 8.0])
 
 
 def test_the_demo_graph_runs_the_robot_side_on_simulated_time() -> None:
