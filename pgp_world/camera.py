@@ -83,3 +83,20 @@ def render(client: int, camera: CameraConfig, body_to_index: np.ndarray) -> Came
     raw = np.asarray(segment, dtype=np.int64).reshape(shape)
     segmentation = body_to_index[raw + 1].astype(np.int32)
     return CameraImage(rgb=rgb, depth=depth, segmentation=segmentation)
+
+
+GOAL_CAMERA_EYE = (0.15, -0.45, 1.0)
+"""Optical centre of the goal camera: 0.25 m to the -y side of the goal table's centre and
+0.525 m above its top (looking 65 degrees down), opposite the robot (so the arm, which
+reaches over the table from the +y side, seldom stands between the camera and the table)
+and clear of the cabinet's side wall (x 0.32-0.78), which would otherwise hide the table."""
+GOAL_CAMERA_TARGET = (0.15, -0.2, 0.475)
+"""The goal table's top centre (pgp_world.fixtures GOAL_CENTER, GOAL_TOP)."""
+
+
+def goal_camera(size: int = 64) -> CameraConfig:
+    """The fixed camera over the goal table: size x size pixels, 65 degrees down onto the
+    table's top centre, 36 degree vertical field of view (the 0.2 m square with a few cm to
+    spare). Its optical frame is goal_camera_optical_frame on sim_bridge's /goal_camera/*."""
+    return CameraConfig(width=size, height=size, fov_deg=36.0, near=0.05, far=1.5,
+                        eye=GOAL_CAMERA_EYE, target=GOAL_CAMERA_TARGET, up=(0.0, 0.0, 1.0))

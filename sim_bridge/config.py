@@ -14,6 +14,13 @@ class SimBridgeConfig:
     image_width: int = 320  # camera resolution published on /camera/*
     image_height: int = 240
     camera_rate_hz: float = 10.0
+    goal_camera_enable: bool = True
+    """Publish the goal table's camera on /goal_camera/* (pgp_world.camera.goal_camera)."""
+    goal_camera_rate_hz: float = 1.0
+    """Its frame rate: the executor needs one frame after each goal PLACE, and each frame
+    costs the 2-core demo a render (~2.5 ms at 64 x 64, see docs/goal_camera.md)."""
+    goal_camera_size: int = 64
+    """Its square image's side in pixels."""
     joint_state_rate_hz: float = 50.0
     ground_truth_rate_hz: float = 10.0
     clock_rate_hz: float = 100.0  # also the pacing tick of the simulation loop
@@ -26,11 +33,14 @@ class SimBridgeConfig:
     trajectories have tens."""
 
     def __post_init__(self) -> None:
-        for name in ("camera_rate_hz", "joint_state_rate_hz", "ground_truth_rate_hz",
-                     "clock_rate_hz", "real_time_factor", "goal_tolerance", "settle_timeout"):
+        for name in ("camera_rate_hz", "goal_camera_rate_hz", "joint_state_rate_hz",
+                     "ground_truth_rate_hz", "clock_rate_hz", "real_time_factor",
+                     "goal_tolerance", "settle_timeout"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.max_trajectory_points < 1:
             raise ValueError("max_trajectory_points must be >= 1")
         if self.image_width < 8 or self.image_height < 8:
             raise ValueError("image_width and image_height must be >= 8")
+        if not 8 <= self.goal_camera_size <= 512:
+            raise ValueError("goal_camera_size must be in [8, 512]")

@@ -1,7 +1,10 @@
 """sim_bridge: the PyBullet robot stand-in served over ROS 2.
 
 Publishes /camera/color/image_raw (rgb8), /camera/depth/image_raw (32FC1, metres),
-/camera/camera_info, /joint_states, /suction/state and /clock; serves the FollowTrajectory action
+/camera/camera_info, the goal table's camera on /goal_camera/color/image_raw,
+/goal_camera/depth/image_raw and /goal_camera/camera_info (the same encodings; frame
+goal_camera_optical_frame, posed as pgp_world.camera.goal_camera), /joint_states,
+/suction/state and /clock; serves the FollowTrajectory action
 /arm_controller/follow_trajectory, the SetSuction service /suction/set and the ResetScene
 service /sim/reset. Ground truth goes only to /sim/ground_truth (evaluation only).
 Every goal and request is answered with a code and a reason: requests are checked at the
@@ -38,6 +41,7 @@ from sim_bridge.config import SimBridgeConfig
 from sim_bridge.simulation import Simulation, TrajectoryStatus
 
 CAMERA_FRAME = "camera_color_optical_frame"
+GOAL_CAMERA_FRAME = "goal_camera_optical_frame"
 _STATUS_CODES = {
     TrajectoryStatus.SUCCEEDED: FollowTrajectory.Result.NONE,
     TrajectoryStatus.TOLERANCE_VIOLATED: FollowTrajectory.Result.GOAL_TOLERANCE_VIOLATED,
@@ -75,6 +79,13 @@ class SimBridgeNode(Node):
         self.rgb_pub = self.create_publisher(Image, "/camera/color/image_raw", sensor_qos)
         self.depth_pub = self.create_publisher(Image, "/camera/depth/image_raw", sensor_qos)
         self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", sensor_qos)
+        if self.config.goal_camera_enable:
+            self._goal_intrinsics = self.sim.world.camera_intrinsics(self.sim.goal_camera)
+            self.goal_pubs = tuple(self.create_publisher(msg_type, topic, sensor_qos)
+                                   for msg_type, topic in (
+                                       (Image, "/goal_camera/color/image_raw"),
+                                       (Image, "/goal_camera/depth/image_raw"),
+                                       (CameraInfo, "/goal_camera/camera_info")))
         self.joint_pub = self.create_publisher(JointState, "/joint_states", 10)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.suction_pub = self.create_publisher(SuctionState, "/suction/state", 10)
@@ -97,7 +108,11 @@ class SimBridgeNode(Node):
         self.get_logger().info(
             f"sim_bridge ready: scenario {self.config.scenario} seed {self.config.seed}, "
             f"camera {self.config.image_width}x{self.config.image_height} at "
-            f"{self.config.camera_rate_hz} Hz, real-time factor {self.config.real_time_factor}"
+            f"{self.config.camera_rate_hz} Hz, goal camera "
+            + (f"{self.config.goal_camera_size}x{self.config.goal_camera_size} at "
+               f"{self.config.goal_camera_rate_hz} Hz" if self.config.goal_camera_enable
+               else "off")
+            + f", real-time factor {self.config.real_time_factor}"
         )
 
     # --- pacing: physics in scaled real time, publishing on simulated-time schedules ---
@@ -107,6 +122,7 @@ class SimBridgeNode(Node):
         clock, camera = _Schedule(cfg.clock_rate_hz, start), _Schedule(cfg.camera_rate_hz, start)
         joints = _Schedule(cfg.joint_state_rate_hz, start)
         truth = _Schedule(cfg.ground_truth_rate_hz, start)
+        goal = _Schedule(cfg.goal_camera_rate_hz, start) if cfg.goal_camera_enable else None
         tick = 1.0 / cfg.clock_rate_hz / cfg.real_time_factor  # wall seconds per tick
         wall0, sim0 = time.monotonic(), start
         wake = wall0
@@ -123,6 +139,8 @@ class SimBridgeNode(Node):
                 self._publish_joints(stamp)
             if camera.due(now):
                 self._publish_camera(stamp)
+            if goal is not None and goal.due(now):
+                self._publish_goal_camera(stamp)
             if truth.due(now):
                 self._publish_truth(stamp)
             wake = max(wake + tick, time.monotonic())
@@ -147,6 +165,15 @@ class SimBridgeNode(Node):
         self.info_pub.publish(
             camera_info(k.width, k.height, k.fx, k.fy, k.cx, k.cy, stamp, CAMERA_FRAME)
         )
+
+    def _publish_goal_camera(self, stamp) -> None:
+        image = self.sim.capture(self.sim.goal_camera)
+        k = self._goal_intrinsics
+        rgb_pub, depth_pub, info_pub = self.goal_pubs
+        rgb_pub.publish(numpy_to_image(image.rgb, "rgb8", stamp, GOAL_CAMERA_FRAME))
+        depth_pub.publish(numpy_to_image(image.depth, "32FC1", stamp, GOAL_CAMERA_FRAME))
+        info_pub.publish(
+            camera_info(k.width, k.height, k.fx, k.fy, k.cx, k.cy, stamp, GOAL_CAMERA_FRAME))
 
     def _publish_truth(self, stamp) -> None:
         self.truth_pub.publish(ground_truth_msg(self.sim.ground_truth(), stamp))

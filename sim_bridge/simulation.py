@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pgp_world import CameraConfig, CameraImage, GroundTruthState, SuctionResult, World, WorldConfig
+from pgp_world.camera import goal_camera
 from sim_bridge.config import SimBridgeConfig
 from sim_bridge.trajectory import JointTrajectoryPlan, TrajectoryTracker
 
@@ -45,6 +46,8 @@ class Simulation:
     def __init__(self, config: SimBridgeConfig) -> None:
         self.config = config
         self.camera = CameraConfig(width=config.image_width, height=config.image_height)
+        self.goal_camera = goal_camera(config.goal_camera_size)
+        """The fixed camera over the goal table (not on the robot)."""
         self.world = World(WorldConfig(camera=self.camera))
         self._lock = threading.RLock()
         self._execution: TrajectoryExecution | None = None

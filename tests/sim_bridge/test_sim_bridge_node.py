@@ -20,6 +20,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from pgp_ros.images import image_to_numpy
 from pgp_ros.time import to_duration, to_seconds
 from pgp_world import CameraConfig, World, WorldConfig
+from pgp_world import camera as camera_model
+from pgp_world.camera import goal_camera
 from tests.ros_harness import NodeProcess, RosClient, wait_for, wait_future
 
 pytestmark = pytest.mark.ros
@@ -27,12 +29,14 @@ pytestmark = pytest.mark.ros
 WIDTH, HEIGHT, RATE = 160, 120, 10.0
 SCENARIO, SEED = "known_classes", 3
 MAX_POINTS = 100  # the node's max_trajectory_points here
+GOAL_SIZE, GOAL_RATE = 48, 2.0  # the goal camera's size and rate here
 
 
 @pytest.fixture(scope="module")
 def sim_bridge(domain, tmp_path_factory) -> Iterator[NodeProcess]:
     params = {"scenario": SCENARIO, "seed": SEED, "image_width": WIDTH, "image_height": HEIGHT,
-              "camera_rate_hz": RATE, "max_trajectory_points": MAX_POINTS}
+              "camera_rate_hz": RATE, "max_trajectory_points": MAX_POINTS,
+              "goal_camera_size": GOAL_SIZE, "goal_camera_rate_hz": GOAL_RATE}
     node = NodeProcess("sim_bridge.node", "sim_bridge", params, domain.domain_id,
                        tmp_path_factory.mktemp("sim_bridge"))
     yield node
@@ -59,6 +63,9 @@ def streams(sim_bridge, ros_client) -> dict[str, Recorder]:
         "rgb": Recorder(ros_client, Image, "/camera/color/image_raw"),
         "depth": Recorder(ros_client, Image, "/camera/depth/image_raw"),
         "info": Recorder(ros_client, CameraInfo, "/camera/camera_info"),
+        "goal_rgb": Recorder(ros_client, Image, "/goal_camera/color/image_raw"),
+        "goal_depth": Recorder(ros_client, Image, "/goal_camera/depth/image_raw"),
+        "goal_info": Recorder(ros_client, CameraInfo, "/goal_camera/camera_info"),
         "joints": Recorder(ros_client, JointState, "/joint_states"),
         "suction": Recorder(ros_client, SuctionState, "/suction/state"),
         "truth": Recorder(ros_client, GroundTruth, "/sim/ground_truth",
@@ -131,6 +138,29 @@ def test_images_have_encoding_size_and_rate(streams, local_world):
     expected = local_world.camera_intrinsics()
     np.testing.assert_allclose([k.k[0], k.k[4], k.k[2], k.k[5]],
                                [expected.fx, expected.fy, expected.cx, expected.cy])
+
+
+def test_the_goal_camera_publishes_small_rgbd_frames_of_the_goal_table(streams):
+    rgb, depth, info = (streams[k] for k in ("goal_rgb", "goal_depth", "goal_info"))
+    wait_for(lambda: len(rgb.messages) >= 3, 10.0, "three goal-camera frames")
+    image, depth_image, k = rgb.messages[-1], depth.messages[-1], info.messages[-1]
+    assert (image.encoding, image.width, image.height) == ("rgb8", GOAL_SIZE, GOAL_SIZE)
+    assert (depth_image.encoding, depth_image.width, depth_image.height) == (
+        "32FC1", GOAL_SIZE, GOAL_SIZE)
+    assert {m.header.frame_id for m in (image, depth_image, k)} == {"goal_camera_optical_frame"}
+    stamps = [to_seconds(m.header.stamp) for m in rgb.messages]
+    assert np.mean(np.diff(stamps)) == pytest.approx(1.0 / GOAL_RATE, rel=0.1)
+    assert {to_seconds(m.header.stamp) for m in depth.messages} & set(stamps)  # paired frames
+    expected = camera_model.intrinsics(goal_camera(GOAL_SIZE))
+    assert (k.width, k.height) == (GOAL_SIZE, GOAL_SIZE)
+    np.testing.assert_allclose([k.k[0], k.k[4], k.k[2], k.k[5]],
+                               [expected.fx, expected.fy, expected.cx, expected.cy])
+    # The optical axis meets the goal table's top centre (the camera's target).
+    camera = goal_camera(GOAL_SIZE)
+    centre = image_to_numpy(depth_image)[GOAL_SIZE // 2 - 1, GOAL_SIZE // 2]
+    assert centre == pytest.approx(np.linalg.norm(np.subtract(camera.target, camera.eye)),
+                                   abs=0.01)
+    assert image_to_numpy(image).shape == (GOAL_SIZE, GOAL_SIZE, 3)
 
 
 def test_depth_matches_ground_truth_at_known_pixels(streams, local_world):
