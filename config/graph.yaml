@@ -36,6 +36,12 @@ nodes:
       joint_state_rate_hz: 25.0
       image_width: 320
       image_height: 240
+      # The goal table's camera (/goal_camera/*): the executor claims success only when it
+      # sees the target there after a goal PLACE. 64x64 at 1 Hz costs ~2.5 ms of render a
+      # second (docs/goal_camera.md); the executor waits for the next frame after a PLACE.
+      goal_camera_enable: true
+      goal_camera_rate_hz: 1.0
+      goal_camera_size: 64
       real_time_factor: 1.0
   - name: pgp_perception
     module: pgp_perception.node
@@ -62,6 +68,7 @@ nodes:
     parameters:
       scenario: unknown_classes
       num_simulations: 60
+      goal_camera_timeout_s: 10.0
 
 record:
   enable: true

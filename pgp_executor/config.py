@@ -44,10 +44,19 @@ class ExecutorConfig:
     a long object from the cabinet to the goal takes it 0.6-0.8 s on the 2-core machine;
     at 0.5 s the executor found no motion for 6 of 10 goal PLACEs the planner chose
     (scene 4, target held), so the demo replanned until it chose a cabinet PLACE."""
+    goal_camera_timeout_s: float = 10.0
+    """Longest wait (simulated time runs at about real time) for a goal-camera frame
+    taken after a goal PLACE; without one the executor claims no success and plans again."""
+    goal_min_pixels: int = 10
+    """Target-coloured goal-camera pixels on an object in the goal square needed to
+    declare success (GoalCheckConfig.min_pixels; for a 64 x 64 goal camera)."""
+    goal_min_height: float = 0.015
+    """Metres above the goal table's top a point must be to belong to an object on it
+    (GoalCheckConfig.min_height)."""
 
     def __post_init__(self) -> None:
         for name in ("num_simulations", "max_steps", "plan_deadline_s", "planner_silence_s",
-                     "motion_planning_time_s",
+                     "motion_planning_time_s", "goal_camera_timeout_s", "goal_min_pixels",
                      "answer_timeout_s", "trajectory_timeout_s", "perception_timeout_s",
                      "belief_timeout_s", "update_resend_s"):
             if not getattr(self, name) > 0:

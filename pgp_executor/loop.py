@@ -5,12 +5,16 @@ calls), so the same logic runs against the real graph and in-process. Failures (
 no IK or motion in the scene estimate, a lost grasp) lead to a replan, not a crash; a
 belief update refused (nothing explains the observation) is followed by a belief rebuilt
 from perception, unless the cup holds an object (perception cannot tell what it is). The
-episode ends on believed success, an unrecoverable failure, the horizon, or a cancel.
-Success is judged from the belief (the robot has no ground truth): the last action put
-an object in the goal region that the belief says is the target. The camera does not see
-the goal table, so the filter has no evidence there and can forget what was released on
-it (reinvigorating from perception); the loop also counts what it knows itself: the
-object it released in the goal was a target with the pre-PLACE belief's mass on that.
+episode ends on observed success, an unrecoverable failure, the horizon, or a cancel.
+Success is observed, not assumed: after a goal PLACE that ran, the loop takes a fresh
+frame of the goal camera (Robot.observe_goal) and declares success only if the check of
+pgp_executor.goal_check sees a target standing in the goal region; otherwise it says why
+and plans again (an object released on the table can tip over its edge, which neither the
+belief nor the robot's own camera, which does not see the goal table, can tell). The
+belief's P(target in goal) is still reported with each step: the filter has no evidence
+at the goal table and can forget what was released on it (reinvigorating from
+perception), so the loop counts what it knows itself, that the object it released in the
+goal was a target with the pre-PLACE belief's mass on that.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from typing import Protocol
 
 import numpy as np
 
+from pgp_executor.goal_check import GoalCheck, GoalCheckConfig, GoalView, check_goal
 from pgp_planner.domains.fetch.types import (
     PICK,
     PLACE,
@@ -92,6 +97,11 @@ class Robot(Protocol):
 
     def act(self, action: FetchAction, estimate: FetchState) -> ActOutcome: ...
 
+    def observe_goal(self) -> GoalView:
+        """A goal-camera frame taken after now (after the action that just ended); a
+        view with no frame and an error when none came."""
+        ...
+
 
 @dataclass(frozen=True)
 class LoopConfig:
@@ -102,8 +112,11 @@ class LoopConfig:
     each followed by a replan, before giving up. An action that ran is a step, even a
     PICK that found nothing to grasp."""
     success_probability: float = 0.5
-    """Belief mass on 'a target rests in the goal region' that counts as success."""
+    """Belief mass on 'a target rests in the goal region' that the step summaries are
+    judged against (success itself is what the goal camera sees: goal_check)."""
     goal_half_extent: float = 0.1
+    goal_check: GoalCheckConfig = field(default_factory=GoalCheckConfig)
+    """What the goal camera must see after a goal PLACE for the episode to succeed."""
     estimate_class_mismatch: float = 0.1
     """Scene estimate (weighted medoid): metres a differing class or grasp counts as."""
     estimate_spread: float = 0.02
@@ -140,6 +153,8 @@ class EpisodeResult:
     steps: list[StepSummary] = field(default_factory=list)
     history: History | None = None
     message: str = ""
+    goal_checks: list[GoalCheck] = field(default_factory=list)
+    """The goal camera's verdicts after the episode's goal PLACEs, in order."""
 
 
 def scene_estimate(belief: ParticleBelief, class_mismatch: float) -> FetchState:
@@ -295,10 +310,20 @@ class FetchLoop:
                                   act, len(belief), p_goal)
             result.steps.append(summary)
             self.on_step(summary)
-            if plan.action.kind == PLACE and act.success and p_goal >= cfg.success_probability:
-                return self._end(result, Outcome.SUCCESS,
-                                 f"target in the goal region with belief {p_goal:.2f}")
+            if (plan.action.kind == PLACE and act.success
+                    and in_goal(plan.action.place_position, cfg.goal_half_extent)):
+                check = self._check_goal(robot)
+                result.goal_checks.append(check)
+                if check.seen:
+                    return self._end(result, Outcome.SUCCESS,
+                                     f"{check.reason}; belief P(target in goal) {p_goal:.2f}")
+                self.on_retry(f"no success claimed after the goal PLACE: {check.reason} "
+                              f"(belief P(target in goal) {p_goal:.2f}); planning again")
         return self._end(result, Outcome.HORIZON_REACHED, f"{cfg.max_steps} actions taken")
+
+    def _check_goal(self, robot: Robot) -> GoalCheck:
+        self.on_state(State.OBSERVE)
+        return check_goal(robot.observe_goal(), self.config.goal_check)
 
     def _end(self, result: EpisodeResult, outcome: Outcome, message: str) -> EpisodeResult:
         self.on_state(State.DONE)

@@ -1,6 +1,8 @@
 """pgp_executor: serves Execute (one PICK/PLACE) on /pgp_executor/execute and Fetch (a
 whole episode) on /pgp_executor/fetch; publishes its state on /executor/state and a line
-per executed step on /executor/steps (std_msgs/String). One goal at a time: a goal that
+per executed step on /executor/steps (std_msgs/String). A Fetch succeeds only when the
+goal camera (/goal_camera/*) sees the target in the goal region after a goal PLACE; the
+result's error_msg then says what it saw. One goal at a time: a goal that
 arrives while another runs is aborted with its action's NODE/INVALID code and a reason.
 Goals are checked at the door (pgp_ros.validation: INVALID_ACTION / INVALID_GOAL with the
 reason); an exception that still escapes answers the goal with the action's UNKNOWN code
@@ -19,6 +21,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from pgp_executor.config import ExecutorConfig
+from pgp_executor.goal_check import GoalCheckConfig
 from pgp_executor.loop import (
     FetchLoop,
     LoopConfig,
@@ -142,7 +145,9 @@ class ExecutorNode(Node):
             loop_config = LoopConfig(
                 max_steps=goal.max_steps or self.config.max_steps,
                 max_failed_attempts=self.config.max_failed_attempts,
-                deadline_s=deadline if deadline > 0 else None)
+                deadline_s=deadline if deadline > 0 else None,
+                goal_check=GoalCheckConfig(min_pixels=self.config.goal_min_pixels,
+                                           min_height=self.config.goal_min_height))
             robot = self.robot
             robot.method = method
             robot.num_simulations = goal.num_simulations or self.config.num_simulations

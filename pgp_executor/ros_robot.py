@@ -24,13 +24,14 @@ from pgp_interfaces.msg import (
 from pgp_interfaces.srv import SetSuction
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from pgp_executor.action_client import RaceFreeActionClient
 from pgp_executor.config import ExecutorConfig
 from pgp_executor.execution import run_action
+from pgp_executor.goal_check import GoalView
 from pgp_executor.loop import ActOutcome, PlanOutcome, UpdateRefused
 from pgp_executor.motion import MotionPlanner, Segment
 from pgp_executor.observation import planner_observation
@@ -41,6 +42,7 @@ from pgp_ros.images import image_to_numpy
 from pgp_ros.plan_validation import belief_particles
 from pgp_ros.time import to_duration, to_seconds
 from pgp_ros.validation import JointLimits, MessageRejected
+from pgp_world.records import CameraIntrinsics
 
 
 class RobotUnavailable(RuntimeError):  # noqa: N818 - says what happened, like TimeoutError
@@ -80,6 +82,13 @@ class RosRobot:
                                  lambda m: self._frame(m, 0), 10, callback_group=group)
         node.create_subscription(Image, "/camera/depth/image_raw",
                                  lambda m: self._frame(m, 1), 10, callback_group=group)
+        self._goal_frames: OrderedDict[tuple[int, int], list] = OrderedDict()
+        for slot, (msg_type, topic) in enumerate((
+                (Image, "/goal_camera/color/image_raw"), (Image, "/goal_camera/depth/image_raw"),
+                (CameraInfo, "/goal_camera/camera_info"))):
+            node.create_subscription(msg_type, topic,
+                                     lambda m, slot=slot: self._goal_frame(m, slot), 10,
+                                     callback_group=group)
         for topic, msg_type, name, qos in (
                 ("/perception/detections", DetectionArray, "detections", 10),
                 ("/joint_states", JointState, "joints", 10),
@@ -119,6 +128,13 @@ class RosRobot:
             self._frames.setdefault(key, [None, None])[slot] = msg
             while len(self._frames) > 30:
                 self._frames.popitem(last=False)
+
+    def _goal_frame(self, msg, slot: int) -> None:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        with self._lock:
+            self._goal_frames.setdefault(key, [None, None, None])[slot] = msg
+            while len(self._goal_frames) > 10:
+                self._goal_frames.popitem(last=False)
 
     def _refused(self, msg: UpdateRefusal) -> None:
         with self._lock:
@@ -195,6 +211,31 @@ class RosRobot:
                                       grasp_contact=bool(suction.grasp_contact))
         self._planner_obs = observation_to_msg(observation, to_seconds(rgb_msg.header.stamp))
         return observation
+
+    def observe_goal(self) -> GoalView:
+        """The first complete goal-camera frame (colour, depth, camera_info) stamped after
+        now; a view without a frame, saying why, if none comes in goal_camera_timeout_s."""
+        after = self.now()
+
+        def ready():
+            with self._lock:
+                for key, frame in self._goal_frames.items():
+                    if None not in frame and key[0] + key[1] * 1e-9 > after:
+                        return frame
+            return None
+
+        try:
+            rgb_msg, depth_msg, info = self._wait(ready, self.config.goal_camera_timeout_s,
+                                                  "a goal-camera frame (/goal_camera/*)")
+        except RobotUnavailable as err:
+            if self._interrupted():
+                raise
+            return GoalView(None, None, None, after, str(err))
+        intrinsics = CameraIntrinsics(width=int(info.width), height=int(info.height),
+                                      fx=float(info.k[0]), fy=float(info.k[4]),
+                                      cx=float(info.k[2]), cy=float(info.k[5]))
+        return GoalView(image_to_numpy(rgb_msg), image_to_numpy(depth_msg), intrinsics,
+                        to_seconds(rgb_msg.header.stamp))
 
     def initial_belief(self) -> ParticleBelief:
         """The belief node's belief, rebuilt from perception (at an episode's start, or

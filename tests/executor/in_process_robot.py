@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from pgp_executor.execution import run_action
+from pgp_executor.goal_check import GoalView
 from pgp_executor.loop import ActOutcome, PlanOutcome
 from pgp_executor.motion import MotionPlanner, Segment
 from pgp_executor.observation import planner_observation
@@ -21,6 +22,7 @@ from pgp_planner.domains.fetch.types import FetchAction, FetchObservation, Fetch
 from pgp_planner.plan_request import PlanRequest
 from pgp_planner.pomcpow import History, ParticleBelief
 from pgp_planner.service import FetchPlanner, PlannerConfig
+from pgp_world.camera import goal_camera
 from sim_bridge.config import SimBridgeConfig
 from sim_bridge.simulation import Simulation, TrajectoryStatus
 from sim_bridge.trajectory import JointTrajectoryPlan
@@ -70,6 +72,10 @@ class InProcessRobot:
             self.acted.append(execution.executed)
         return execution.outcome
 
+    def observe_goal(self) -> GoalView:
+        """The goal camera's frame, rendered now from the simulation (as sim_bridge does)."""
+        return render_goal_view(self.sim.world, self.sim.sim_time)
+
     # ----- execution.Arm, on the simulation -----
     def joints(self) -> np.ndarray:
         return self.sim.world.joint_positions()
@@ -97,3 +103,10 @@ class InProcessRobot:
         self.sim.close()
         self.planner.domain.close()
         self.motion.domain.close()
+
+
+def render_goal_view(world, stamp: float = 0.0, size: int = 64) -> GoalView:
+    """A goal-camera frame of a pgp_world.World, with the intrinsics sim_bridge publishes."""
+    camera = goal_camera(size)
+    image = world.capture(camera)
+    return GoalView(image.rgb, image.depth, world.camera_intrinsics(camera), stamp)

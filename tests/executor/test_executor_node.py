@@ -16,15 +16,23 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from pgp_interfaces.action import Execute, Fetch
 from pgp_interfaces.msg import Belief, GroundTruth, ManipulationAction, ObjectState, Particle
 from rclpy.action import ActionClient
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from pgp_executor.action_client import RaceFreeActionClient
+from pgp_executor.config import ExecutorConfig
+from pgp_executor.goal_check import check_goal
+from pgp_executor.ros_robot import RosRobot
 from pgp_planner.domains.fetch.domain import FetchDomain
 from pgp_planner.domains.fetch.types import FetchState, ObjectPose
 from pgp_planner.pomcpow import FastRng
+from pgp_ros.client import RosClient
 from pgp_ros.fetch_msgs import action_to_msg
 from pgp_ros.time import to_duration
+from pgp_ros.validation import JointLimits
 from pgp_world import World
+from pgp_world import camera as camera_model
+from pgp_world.camera import goal_camera
 from pgp_world.transforms import quaternion_to_matrix
 from tests.ros_harness import NodeProcess, wait_for, wait_future
 
@@ -179,3 +187,27 @@ def test_a_pick_grasps_and_lifts_the_object(execute, scene, ros_client):
     real_z = state.objects[1].position[2] - ESTIMATE_ERROR
     assert truths[-1].objects[1].pose.position.z > real_z + 0.05
     assert not truths[-1].object_fallen
+
+
+def test_the_robot_takes_a_fresh_goal_camera_frame_from_sim_bridge(graph, domain):
+    """RosRobot.observe_goal over the real /goal_camera/* topics: a frame stamped after
+    the call, with the camera_info's intrinsics; the empty goal table shows no target."""
+    client = RosClient(domain.domain_id, name="goal_view_test")
+    try:
+        client.node.set_parameters([Parameter("use_sim_time", value=True)])
+        world = World()
+        limits = JointLimits(world.arm_joint_names, world.joint_lower, world.joint_upper)
+        world.close()
+        robot = RosRobot(client.node, ExecutorConfig(goal_camera_timeout_s=20.0), None,
+                         limits, None)
+        wait_for(lambda: robot.now() > 0.0, 20.0, "/clock")
+        asked = robot.now()
+        view = robot.observe_goal()
+    finally:
+        client.close()
+    assert not view.error, view.error
+    assert view.stamp > asked
+    assert view.rgb.shape == (64, 64, 3) and view.depth.shape == (64, 64)
+    assert view.intrinsics == camera_model.intrinsics(goal_camera(64))
+    check = check_goal(view)
+    assert not check.seen and "nothing stands on the table" in check.reason

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pybullet as p
 import pytest
 
+from pgp_executor.goal_check import GoalView
 from pgp_executor.loop import (
     ActOutcome,
     FetchLoop,
@@ -32,9 +34,10 @@ from pgp_planner.domains.fetch.types import (
     ObjectPose,
 )
 from pgp_planner.pomcpow import FastRng, ParticleBelief
+from pgp_world import World
 from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, SHELF_TOP
 from pgp_world.motion import CollisionChecker
-from tests.executor.in_process_robot import InProcessRobot
+from tests.executor.in_process_robot import InProcessRobot, render_goal_view
 
 
 @pytest.fixture(scope="module")
@@ -96,10 +99,45 @@ def test_the_loop_fetches_the_target_on_an_easy_scene(robot):
     truth = robot.sim.ground_truth()
     assert result.outcome is Outcome.SUCCESS, (result.message, [s.act for s in result.steps])
     assert truth.target_in_goal and not truth.object_fallen  # the world agrees
+    assert result.goal_checks[-1].seen and "by the goal camera" in result.message
     assert states[0] is State.OBSERVE and states[-1] is State.DONE
     assert result.steps[-1].action.kind == PLACE
     assert len(result.history.actions) == len(result.steps)
     assert target_in_goal_probability(robot.belief, 0.1) >= 0.5
+
+
+class TargetKnockedOff(InProcessRobot):
+    """The goal PLACE runs, then the target is knocked off the table to the floor before
+    the goal camera's frame is taken."""
+
+    def observe_goal(self) -> GoalView:
+        world = self.sim.world
+        truth = world.ground_truth()
+        if truth.target_in_goal:
+            size = truth.objects[0].size
+            world.set_object_pose(0, np.array([GOAL_CENTER[0], GOAL_CENTER[1] - 0.18,
+                                               size[2] / 2 + 0.001]),
+                                  np.array([0.0, 0.0, 0.0, 1.0]))
+            self.sim.advance_to(self.sim.sim_time + 0.2)
+        return super().observe_goal()
+
+
+def test_the_executor_never_reports_success_when_the_goal_camera_sees_no_target():
+    """The same easy scene as above (PICK, then a goal PLACE that runs), but the target
+    is gone from the table when the goal camera looks: no SUCCESS, whatever the belief."""
+    robot = TargetKnockedOff(seed=3)
+    retries: list[str] = []
+    try:
+        result = FetchLoop(LoopConfig(max_steps=2), on_retry=retries.append).run(robot)
+        truth = robot.sim.ground_truth()
+    finally:
+        robot.close()
+    assert [s.action.kind for s in result.steps] == [PICK, PLACE]
+    assert result.steps[-1].act.success and result.steps[-1].target_in_goal_probability >= 0.5
+    assert result.outcome is Outcome.HORIZON_REACHED, result.message
+    assert not truth.target_in_goal
+    assert len(result.goal_checks) == 1 and not result.goal_checks[0].seen
+    assert any("no success claimed after the goal PLACE" in r for r in retries)
 
 
 class FlakyPlanner(InProcessRobot):
@@ -173,15 +211,65 @@ class ForgetfulBelief:
     def act(self, action, estimate) -> ActOutcome:
         return ActOutcome(True, False)
 
+    def observe_goal(self) -> GoalView:
+        """The goal camera sees what was released: the target (held 0) or a box."""
+        return goal_frames()["target" if self.held == 0 else "box"]
+
+
+@functools.cache
+def goal_frames() -> dict[str, GoalView]:
+    """Goal-camera frames of a real World: the target, or a green box, standing in the goal,
+    and the target fallen to the floor beside the table."""
+    world = World()
+    try:
+        world.reset("known_classes", 3)
+        frames = {}
+        for name, index, xy, z in (("target", 0, GOAL_CENTER, GOAL_TOP),
+                                   ("fallen", 0, (GOAL_CENTER[0], GOAL_CENTER[1] - 0.16), 0.0),
+                                   ("box", 1, GOAL_CENTER, GOAL_TOP)):
+            saved = world.save_state()
+            size = world.ground_truth().objects[index].size
+            world.set_object_pose(index, np.array([*xy, z + size[2] / 2 + 0.001]),
+                                  np.array([0.0, 0.0, 0.0, 1.0]))
+            world.step(30)
+            frames[name] = render_goal_view(world)
+            world.restore_state(saved)
+        return frames
+    finally:
+        world.close()
+
 
 def test_releasing_the_held_target_in_the_goal_is_a_success_the_filter_cannot_forget():
     result = FetchLoop(LoopConfig(max_steps=3)).run(ForgetfulBelief(held=0))
     assert result.outcome is Outcome.SUCCESS, result.message
     assert len(result.steps) == 1 and result.steps[0].target_in_goal_probability == 1.0
-    # A box released in the goal is no success.
-    result = FetchLoop(LoopConfig(max_steps=3)).run(ForgetfulBelief(held=1))
+    assert result.message.startswith("target seen standing in the goal region by the goal "
+                                     "camera (")
+    # A box released in the goal is no success: the goal camera sees no target.
+    retries: list[str] = []
+    result = FetchLoop(LoopConfig(max_steps=3), on_retry=retries.append).run(
+        ForgetfulBelief(held=1))
     assert result.outcome is Outcome.HORIZON_REACHED
     assert all(s.target_in_goal_probability == 0.0 for s in result.steps)
+    assert len(result.goal_checks) == 3 and not any(c.seen for c in result.goal_checks)
+    assert all("no success claimed" in r and "no target-coloured pixel" in r for r in retries)
+
+
+class FallenTarget(ForgetfulBelief):
+    """The belief is sure the target was released in the goal (it was held), but the
+    goal camera sees it fallen to the floor."""
+
+    def observe_goal(self) -> GoalView:
+        return goal_frames()["fallen"]
+
+
+def test_a_place_the_belief_calls_a_success_is_none_when_the_goal_camera_sees_no_target():
+    retries: list[str] = []
+    result = FetchLoop(LoopConfig(max_steps=2), on_retry=retries.append).run(FallenTarget(0))
+    assert result.outcome is Outcome.HORIZON_REACHED, result.message
+    assert result.steps[0].target_in_goal_probability == 1.0  # what the belief thought
+    assert [c.seen for c in result.goal_checks] == [False, False]
+    assert "nothing stands on the table" in retries[0] and "planning again" in retries[0]
 
 
 class BlindGrasps(ForgetfulBelief):
