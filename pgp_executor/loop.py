@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import enum
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -93,7 +93,11 @@ class Robot(Protocol):
         """The belief after the action; raises UpdateRefused."""
         ...
 
-    def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome: ...
+    def plan(self, belief: ParticleBelief, history: History,
+             refused: Sequence[FetchAction] = ()) -> PlanOutcome:
+        """A plan from belief; refused: actions that did not run from this belief, which
+        the search must not propose again (Plan.refused_actions)."""
+        ...
 
     def act(self, action: FetchAction, estimate: FetchState) -> ActOutcome: ...
 
@@ -260,13 +264,14 @@ class FetchLoop:
         belief = robot.initial_belief()
         result = EpisodeResult(Outcome.HORIZON_REACHED, history=history)
         failures = 0
+        refused: list[FetchAction] = []  # actions that did not run from this belief
         while len(result.steps) < cfg.max_steps:
             if self.canceled():
                 return self._end(result, Outcome.CANCELED, "canceled")
             if cfg.deadline_s is not None and time.monotonic() - start > cfg.deadline_s:
                 return self._end(result, Outcome.TIMEOUT, f"over {cfg.deadline_s} s")
             self.on_state(State.PLAN)
-            plan = robot.plan(belief, history)
+            plan = robot.plan(belief, history, refused)
             if plan.action is None:
                 failures += 1
                 if failures > cfg.max_failed_attempts or self.canceled():
@@ -278,6 +283,7 @@ class FetchLoop:
             released = released_target_probability(belief, plan.action, cfg.goal_half_extent)
             act = robot.act(plan.action, estimate_for(belief, plan.action, cfg))
             if not act.success and not act.moved:
+                refused.append(plan.action)
                 failures += 1  # nothing happened: plan again from the same belief
                 if failures > cfg.max_failed_attempts:
                     return self._end(result, Outcome.TASK_FAILED, f"execution: {act.error}")
@@ -289,6 +295,7 @@ class FetchLoop:
             # found nothing under the cup is news for the belief (the grasp bit), not a
             # fault to give up on: counting such misses ended episodes with steps left.
             failures = 0
+            refused.clear()
             self.on_state(State.OBSERVE)
             observation = robot.observe()
             self.on_state(State.BELIEVE)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -289,12 +289,14 @@ class RosRobot:
         except MessageRejected as err:
             raise RobotUnavailable(f"unusable belief: {err.reason}") from err
 
-    def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome:
+    def plan(self, belief: ParticleBelief, history: History,
+             refused: Sequence[FetchAction] = ()) -> PlanOutcome:
         self._plan_calls += 1  # a new seed per call: a replan must not repeat a failed plan
         goal = Plan.Goal(belief=self._belief_msg, initial_observation=self._initial,
                          history=list(self.history), num_simulations=self.num_simulations,
                          deadline=to_duration(self.config.plan_deadline_s), method=self.method,
-                         seed=self.config.seed + self._plan_calls)
+                         seed=self.config.seed + self._plan_calls,
+                         refused_actions=[action_to_msg(a) for a in refused])
         names = list(self.limits.names)
         goal.joint_state = JointState(name=names, position=self.joints().tolist())
         if not self.planner.wait_for_server(timeout_sec=self.config.answer_timeout_s):

@@ -133,6 +133,10 @@ class PlannerNode(Node):
         self._boot_id = uuid.uuid4().hex
         self.line: GoalLine[_Ticket] = GoalLine(self.node_config.max_queue, is_open=False)
         self._tickets: dict[bytes, _Ticket] = {}
+        self._canceled_early: set[bytes] = set()
+        """Goals whose cancel came before their accepted callback ran (rclpy sends the
+        acceptance first, so a client can cancel at once)."""
+        self._tickets_lock = threading.Lock()
         self._status = self.create_publisher(
             DiagnosticStatus, STATUS_TOPIC,
             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -190,7 +194,15 @@ class PlannerNode(Node):
     def _accepted(self, goal_handle) -> None:
         """Check a new goal's size and fields, then start it, queue it or refuse it."""
         ticket = _Ticket(goal_handle)
-        self._tickets[bytes(goal_handle.goal_id.uuid)] = ticket
+        key = bytes(goal_handle.goal_id.uuid)
+        with self._tickets_lock:
+            self._tickets[key] = ticket
+            if key in self._canceled_early:
+                self._canceled_early.discard(key)
+                ticket.withdrawn = True
+        if ticket.withdrawn:
+            goal_handle.execute()  # only to answer CANCELED
+            return
         try:
             check_goal(goal_handle.request, self.joint_limits, self.config.max_simulations,
                        METHODS, self.plan_limits)
@@ -211,8 +223,13 @@ class PlannerNode(Node):
         goal_handle.execute()
 
     def _cancel(self, goal_handle) -> CancelResponse:
-        ticket = self._tickets.get(bytes(goal_handle.goal_id.uuid))
-        if ticket is not None and self.line.withdraw(ticket):
+        key = bytes(goal_handle.goal_id.uuid)
+        with self._tickets_lock:
+            ticket = self._tickets.get(key)
+            if ticket is None:
+                self._canceled_early.add(key)
+                return CancelResponse.ACCEPT
+        if self.line.withdraw(ticket):
             ticket.withdrawn = True
             goal_handle.execute()  # only to answer CANCELED
         return CancelResponse.ACCEPT
@@ -224,7 +241,8 @@ class PlannerNode(Node):
     # ----- a goal's turn (or its answer) -----
     @answered_goal(Plan.Result, Plan.Result.UNKNOWN)
     def _execute(self, goal_handle) -> Plan.Result:
-        ticket = self._tickets.pop(bytes(goal_handle.goal_id.uuid))
+        with self._tickets_lock:
+            ticket = self._tickets.pop(bytes(goal_handle.goal_id.uuid))
         result = Plan.Result()
         if ticket.answer is not None:
             return self._abort(goal_handle, result, *ticket.answer)

@@ -6,6 +6,7 @@ Kept apart from the service so that message validation imports no simulator.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from pgp_planner.pomcpow import History, ParticleBelief, PlannerError
 
@@ -34,3 +35,6 @@ class PlanRequest:
     deadline_s: float | None
     method: str
     seed: int
+    refused: tuple[Any, ...] = ()
+    """Actions the robot could not run from this belief: the root does not propose them
+    again (pgp_planner.refused)."""

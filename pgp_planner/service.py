@@ -25,7 +25,9 @@ from pgp_planner.plan_request import (
     PlanRequest,
 )
 from pgp_planner.planner_config import PlannerConfig, check_method
-from pgp_planner.pomcpow import POMCPOW, ROOT, SearchResult, SearchTree
+from pgp_planner.pomcpow import POMCPOW, ROOT, RandomProposal, SearchResult, SearchTree
+from pgp_planner.pomcpow.hooks import ActionProposal
+from pgp_planner.refused import AvoidRefused
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,8 @@ class FetchPlanner:
         deadline = None if request.deadline_s is None else time.monotonic() + request.deadline_s
         report = None if on_progress is None else (
             lambda tree, done: on_progress(progress_of(tree, done)))
-        hooks = {}
+        hooks: dict = {}
+        proposal: ActionProposal = RandomProposal(self.domain)
         if request.method != "unguided":
             guide = self.guide(request.method)
             options = replace(options, max_depth=self.guided_depth(
@@ -115,6 +118,8 @@ class FetchPlanner:
             proposal = GoalPlaceFirst(self.domain, guide) if self.config.goal_place_first \
                 else guide
             hooks = {"proposal": proposal, "evaluator": guide}
+        if request.refused:
+            hooks["proposal"] = AvoidRefused(proposal, request.refused)
         options = replace(options, exploration=hparams.FETCH_EXPLORATION[
             self.config.scenario][request.method])
         return POMCPOW(self.domain, options, **hooks).search(

@@ -45,10 +45,13 @@ class PlanLimits:
     """Objects per particle."""
     max_history: int = 64
     """Executed steps in the history (the fetch horizon is 8)."""
+    max_refused: int = 32
+    """Refused actions a goal may name."""
 
     def __post_init__(self) -> None:
-        if min(self.max_particles, self.max_objects, self.max_history) < 1:
-            raise ValueError("max_particles, max_objects and max_history must be >= 1")
+        if min(self.max_particles, self.max_objects, self.max_history, self.max_refused) < 1:
+            raise ValueError("max_particles, max_objects, max_history and max_refused must "
+                             "be >= 1")
 
 
 class ConversionStopped(Exception):  # noqa: N818 - a control-flow signal, not an error
@@ -194,6 +197,10 @@ def check_goal(goal: Plan.Goal, joint_limits: JointLimits | None, max_simulation
         raise MessageRejected(code.GOAL_TOO_LARGE,
                               f"a history of {len(goal.history)} steps, at most "
                               f"{limits.max_history} (parameter max_history)")
+    if len(goal.refused_actions) > limits.max_refused:
+        raise MessageRejected(code.GOAL_TOO_LARGE,
+                              f"{len(goal.refused_actions)} refused actions, at most "
+                              f"{limits.max_refused}")
     if joint_limits is not None:
         arm_joints(goal.joint_state, joint_limits)
     _check_belief_shape(goal.belief, limits)
@@ -214,7 +221,9 @@ def plan_request(goal: Plan.Goal, joint_limits: JointLimits, limits: PlanLimits,
             raise ConversionStopped
         actions.append(_action(step.action, f"history[{i}].action"))
         observations.append(_observation(step.observation, f"history[{i}].observation"))
+    refused = tuple(_action(a, f"refused_actions[{i}]")
+                    for i, a in enumerate(goal.refused_actions))
     return PlanRequest(belief=belief, history=History(observations, actions),
                        num_simulations=int(goal.num_simulations),
                        deadline_s=deadline if deadline > 0 else None,
-                       method=goal.method, seed=int(goal.seed))
+                       method=goal.method, seed=int(goal.seed), refused=refused)

@@ -7,6 +7,7 @@ segmentation and, for the initial belief, the poses of the objects visible at th
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -38,6 +39,8 @@ class InProcessRobot:
         self.filter = FetchFilter(self.planner.domain)
         self.rng = np.random.default_rng(seed)
         self.simulations, self.particles, self.seed = simulations, particles, seed
+        self.refused_seen: list[tuple[FetchAction, ...]] = []
+        """The refused actions each plan call was given."""
         self.acted: list[FetchAction] = []
 
     def observe(self) -> FetchObservation:
@@ -58,11 +61,13 @@ class InProcessRobot:
                                          self.rng).belief
         return self.belief
 
-    def plan(self, belief: ParticleBelief, history: History) -> PlanOutcome:
+    def plan(self, belief: ParticleBelief, history: History,
+             refused: Sequence[FetchAction] = ()) -> PlanOutcome:
         self.belief_before = belief
+        self.refused_seen.append(tuple(refused))
         start = time.monotonic()
         request = PlanRequest(belief, history, self.simulations, None, "unguided",
-                              self.seed + len(history))
+                              self.seed + len(history), refused=tuple(refused))
         search = self.planner.plan(request)
         return PlanOutcome(search.action, search.value, time.monotonic() - start)
 

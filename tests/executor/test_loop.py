@@ -147,7 +147,7 @@ class FlakyPlanner(InProcessRobot):
         super().__init__(*args, **kwargs)
         self.plan_calls = 0
 
-    def plan(self, belief, history):
+    def plan(self, belief, history, refused=()):
         self.plan_calls += 1
         if self.plan_calls == 1:
             return PlanOutcome(None, error="108: canceled (injected)")
@@ -168,7 +168,8 @@ def test_a_failed_plan_leads_to_a_replan_not_a_crash():
 
 def test_repeated_plan_failures_end_the_episode_with_a_reason():
     robot = FlakyPlanner(seed=3)
-    robot.plan = lambda belief, history: PlanOutcome(None, error="planner down (injected)")
+    robot.plan = lambda belief, history, refused=(): PlanOutcome(
+        None, error="planner down (injected)")
     try:
         result = FetchLoop(LoopConfig(max_steps=8, max_failed_attempts=2)).run(robot)
     finally:
@@ -203,7 +204,7 @@ class ForgetfulBelief:
     def update_belief(self, action, observation) -> ParticleBelief:
         return ParticleBelief([_scene(-1)] * 4, np.full(4, 0.25))
 
-    def plan(self, belief, history) -> PlanOutcome:
+    def plan(self, belief, history, refused=()) -> PlanOutcome:
         place = np.array([GOAL_CENTER[0], GOAL_CENTER[1], 0.53])
         return PlanOutcome(FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), place, 0.0,
                                        np.zeros(6), np.zeros((1, 6))))
@@ -275,7 +276,7 @@ def test_a_place_the_belief_calls_a_success_is_none_when_the_goal_camera_sees_no
 class BlindGrasps(ForgetfulBelief):
     """Every plan is a PICK of the hidden drill that runs and finds nothing to grasp."""
 
-    def plan(self, belief, history) -> PlanOutcome:
+    def plan(self, belief, history, refused=()) -> PlanOutcome:
         return PlanOutcome(FetchAction(PICK, 0, np.array([0.65, 0.0, 0.76]),
                                        np.array([0.0, 0.0, 1.0]), np.zeros(3), 0.0,
                                        np.zeros(6), np.zeros((1, 6))))

@@ -41,7 +41,7 @@ class ActionServerRobot(InProcessRobot):
         self.client = client
         self.remote_plans = 0
 
-    def plan(self, belief, history):
+    def plan(self, belief, history, refused=()):
         self.belief_before = belief
         goal = Plan.Goal(method="unguided", num_simulations=self.simulations,
                          seed=self.seed + len(history))

@@ -8,6 +8,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -396,3 +397,30 @@ def test_fuzzed_goals_are_answered_with_a_code_or_a_plan(client, valid_goal, dat
 def test_still_serving_after_the_fuzzing(client, valid_goal):
     _, result = send(client, copy.deepcopy(valid_goal))
     assert result.error_code == Plan.Result.NONE, result.error_msg
+
+
+def test_a_refused_action_is_not_proposed_again(client, valid_goal):
+    """The executor sends the actions it could not run; the same goal then plans
+    without any root action near them (same seed, so the same first proposals)."""
+    goal = copy.deepcopy(valid_goal)
+    goal.num_simulations = 3
+    _, first = send(client, goal)
+    assert first.error_code == Plan.Result.NONE, first.error_msg
+    refused = [first.action]  # what the executor could not run
+    goal.refused_actions = refused
+    _, second = send(client, goal)
+    assert second.error_code == Plan.Result.NONE, second.error_msg
+
+    def near(a, b) -> bool:
+        if a.type != b.type:
+            return False
+        if a.type == ManipulationAction.PICK:
+            d = np.subtract([a.contact_point.x, a.contact_point.y, a.contact_point.z],
+                            [b.contact_point.x, b.contact_point.y, b.contact_point.z])
+            return a.object_index == b.object_index and float(np.linalg.norm(d)) < 0.03
+        d = np.subtract([a.place_position.x, a.place_position.y, a.place_position.z],
+                        [b.place_position.x, b.place_position.y, b.place_position.z])
+        return float(np.linalg.norm(d)) < 0.05
+
+    assert second.root_children
+    assert not any(near(c.action, r) for c in second.root_children for r in refused)
