@@ -6,8 +6,8 @@ Fetch episode and kills the planner with SIGKILL during the episode's first plan
 call, then --kills - 1 more times while the graph idles (each --spacing s after the
 last: more than the launcher's 10 s backoff reset and Fast DDS's 20 s participant
 lease). After each kill a probe client sends a Plan goal every 50 ms that the planner
-refuses at the door (num_simulations 0, ZERO_BUDGET); the time from the kill to the first answer is the
-time until the planner accepts goals again. It also prints when the restarted planner's
+refuses at the door (num_simulations 0, ZERO_BUDGET); the time from the kill to the
+first answer is the time until the planner accepts goals again. It also prints when the restarted planner's
 /pgp_planner/status said "serving" (models loaded, ready to plan), and the episode's
 result judged by the ground truth.
 
