@@ -3,13 +3,13 @@
 
 Starts config/graph.yaml (the demo's graph, recording off unless --record), runs one
 Fetch episode and kills the planner with SIGKILL during the episode's first planning
-call, then --kills - 1 more times while the graph idles (each --spacing s after the
-last: more than the launcher's 10 s backoff reset and Fast DDS's 20 s participant
+call, then --kills - 1 more times while the graph idles, each --spacing s after the
+last (more than the launcher's 10 s backoff reset and Fast DDS's 20 s participant
 lease). After each kill a probe client sends a Plan goal every 50 ms that the planner
 refuses at the door (num_simulations 0, ZERO_BUDGET); the time from the kill to the
-first answer is the time until the planner accepts goals again. It also prints when the restarted planner's
-/pgp_planner/status said "serving" (models loaded, ready to plan), and the episode's
-result judged by the ground truth.
+first answer is the time until the planner accepts goals again. It also prints when
+the restarted planner's /pgp_planner/status said "serving" (models loaded, ready to
+plan), and the episode's result judged by the ground truth.
 
     .venv/bin/python scripts/benchmark_planner_recovery.py [--kills 5] [--seed 0]
 """
