@@ -16,7 +16,7 @@ minutes for a belief.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -94,14 +94,24 @@ class ExecutionConfig:
 def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: FetchState,
                seed: int = 0,
                stage: Callable[[str, float], None] = lambda _s, _p: None,
-               config: ExecutionConfig | None = None) -> Execution:
-    """Plan the motion in the estimate from the arm's real joints, then run it."""
+               config: ExecutionConfig | None = None,
+               alternatives: Sequence[FetchState] = ()) -> Execution:
+    """Plan the motion from the arm's real joints in the estimate or, where it has none,
+    in the first of alternatives that has one; then run it."""
     config = config or ExecutionConfig()
-    estimate = FetchState(estimate.objects, estimate.held, arm.joints())
-    try:
-        plan = motion.plan(estimate, action, seed=seed)
-    except MotionError as err:
-        return Execution(ActOutcome(False, arm.contact(), str(err), moved=False), None)
+    joints = arm.joints()
+    errors: list[str] = []
+    for candidate in (estimate, *alternatives):
+        estimate = FetchState(candidate.objects, candidate.held, joints)
+        try:
+            plan = motion.plan(estimate, action, seed=seed)
+            break
+        except MotionError as err:
+            errors.append(str(err))
+    else:
+        tried = f" (and in {len(alternatives)} other particles)" if alternatives else ""
+        return Execution(ActOutcome(False, arm.contact(), errors[0] + tried, moved=False),
+                         None)
     stage("approach", 0.1)
     ok, why = arm.follow(plan.approach)
     executed, descent = plan.action, ""

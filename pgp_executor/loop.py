@@ -99,7 +99,11 @@ class Robot(Protocol):
         the search must not propose again (Plan.refused_actions)."""
         ...
 
-    def act(self, action: FetchAction, estimate: FetchState) -> ActOutcome: ...
+    def act(self, action: FetchAction, estimate: FetchState,
+            alternatives: Sequence[FetchState] = ()) -> ActOutcome:
+        """Run action, its motion planned in estimate or, where it has none there, in the
+        first of alternatives that has one."""
+        ...
 
     def observe_goal(self) -> GoalView:
         """A goal-camera frame taken after now (after the action that just ended); a
@@ -121,6 +125,12 @@ class LoopConfig:
     goal_half_extent: float = 0.1
     goal_check: GoalCheckConfig = field(default_factory=GoalCheckConfig)
     """What the goal camera must see after a goal PLACE for the episode to succeed."""
+    motion_estimates: int = 4
+    """Scene estimates an action's motion is tried in before it counts as refused: the
+    medoid (estimate_for) and the heaviest particles it fits. The search found the action
+    feasible in its particles; the medoid alone is one guess, whose held-object pose
+    collided where the particles' did not (two goal PLACEs valued 100 in a demo had no
+    motion in it)."""
     estimate_class_mismatch: float = 0.1
     """Scene estimate (weighted medoid): metres a differing class or grasp counts as."""
     estimate_spread: float = 0.02
@@ -209,6 +219,29 @@ def estimate_for(belief: ParticleBelief, action: FetchAction, config: LoopConfig
     return scene_estimate(belief, config.estimate_class_mismatch)
 
 
+def alternative_estimates(belief: ParticleBelief, action: FetchAction, first: FetchState,
+                          config: LoopConfig) -> list[FetchState]:
+    """The heaviest particles other than first that action fits (a PICK's contact on
+    its object, a PLACE with an object on the cup), up to motion_estimates - 1."""
+    assert belief.weights is not None
+    order = np.argsort(-np.asarray(belief.weights, dtype=float), kind="stable")
+    chosen: list[FetchState] = []
+    for k in order:
+        if len(chosen) >= config.motion_estimates - 1:
+            break
+        state = belief.particles[int(k)]
+        if state is first or any(state is c for c in chosen):
+            continue
+        if action.kind == PICK:
+            fits = 0 <= action.object_index < len(state.objects) and on_footprint(
+                state.objects[action.object_index], action.contact_point)
+        else:
+            fits = state.held >= 0
+        if fits:
+            chosen.append(state)
+    return chosen
+
+
 def in_goal(position: np.ndarray, half_extent: float) -> bool:
     return (abs(position[0] - GOAL_CENTER[0]) <= half_extent
             and abs(position[1] - GOAL_CENTER[1]) <= half_extent)
@@ -281,7 +314,9 @@ class FetchLoop:
                 continue
             self.on_state(State.ACT)
             released = released_target_probability(belief, plan.action, cfg.goal_half_extent)
-            act = robot.act(plan.action, estimate_for(belief, plan.action, cfg))
+            estimate = estimate_for(belief, plan.action, cfg)
+            act = robot.act(plan.action, estimate,
+                            alternative_estimates(belief, plan.action, estimate, cfg))
             if not act.success and not act.moved:
                 refused.append(plan.action)
                 failures += 1  # nothing happened: plan again from the same belief

@@ -110,7 +110,7 @@ class ExecutorNode(Node):
                 def stage(name: str, progress: float) -> None:
                     goal_handle.publish_feedback(Execute.Feedback(stage=name, progress=progress))
 
-                outcome = self.robot.act(action, estimate, stage)
+                outcome = self.robot.act(action, estimate, stage=stage)
             except RobotUnavailable as err:
                 code = (Execute.Result.CANCELED if goal_handle.is_cancel_requested
                         else Execute.Result.TIMEOUT)

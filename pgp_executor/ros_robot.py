@@ -345,10 +345,12 @@ class RosRobot:
                            time.monotonic() - start)
 
     def act(self, action: FetchAction, estimate: FetchState,
+            alternatives: Sequence[FetchState] = (),
             stage: Callable[[str, float], None] = lambda _s, _p: None) -> ActOutcome:
-        """Plan the motion in the estimate at the real joints, then run it
-        (execution.run_action, this object being its Arm)."""
-        execution = run_action(self.motion, self, action, estimate, self.config.seed, stage)
+        """Plan the motion in the estimate (or the first alternative with one) at the real
+        joints, then run it (execution.run_action, this object being its Arm)."""
+        execution = run_action(self.motion, self, action, estimate, self.config.seed, stage,
+                               alternatives=alternatives)
         self._executed = execution.executed
         return execution.outcome
 

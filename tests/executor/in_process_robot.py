@@ -71,8 +71,9 @@ class InProcessRobot:
         search = self.planner.plan(request)
         return PlanOutcome(search.action, search.value, time.monotonic() - start)
 
-    def act(self, action: FetchAction, estimate: FetchState) -> ActOutcome:
-        execution = run_action(self.motion, self, action, estimate)
+    def act(self, action: FetchAction, estimate: FetchState,
+            alternatives: Sequence[FetchState] = ()) -> ActOutcome:
+        execution = run_action(self.motion, self, action, estimate, alternatives=alternatives)
         if execution.executed is not None:
             self.acted.append(execution.executed)
         return execution.outcome

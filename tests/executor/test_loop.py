@@ -209,7 +209,7 @@ class ForgetfulBelief:
         return PlanOutcome(FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), place, 0.0,
                                        np.zeros(6), np.zeros((1, 6))))
 
-    def act(self, action, estimate) -> ActOutcome:
+    def act(self, action, estimate, alternatives=()) -> ActOutcome:
         return ActOutcome(True, False)
 
     def observe_goal(self) -> GoalView:
@@ -281,7 +281,7 @@ class BlindGrasps(ForgetfulBelief):
                                        np.array([0.0, 0.0, 1.0]), np.zeros(3), 0.0,
                                        np.zeros(6), np.zeros((1, 6))))
 
-    def act(self, action, estimate) -> ActOutcome:
+    def act(self, action, estimate, alternatives=()) -> ActOutcome:
         return ActOutcome(False, False, "no grasp: no contact", moved=True)
 
 

@@ -43,7 +43,7 @@ class RefusingRobot:
         self.calls.append(tuple(refused))
         return PlanOutcome(_pick(0.5 + 0.1 * len(self.calls)), 1.0)
 
-    def act(self, action, estimate) -> ActOutcome:
+    def act(self, action, estimate, alternatives=()) -> ActOutcome:
         if len(self.calls) <= 2:
             return ActOutcome(False, False, "no motion plan (injected)", moved=False)
         return ActOutcome(False, False, "no grasp: nothing under the cup")
