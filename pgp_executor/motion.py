@@ -86,7 +86,12 @@ class PickAim:
 class PlaceNudges:
     """A PLACE whose release collides (or has no motion) in the scene estimate is tried
     again at nearby poses before it counts as failed: the estimate is a particle ~1 cm
-    off, so the planner's exact pose often touches a neighbour by a few millimetres."""
+    off, so the planner's exact pose often touches a neighbour by a few millimetres.
+    Every pose, the planned one included, must pass sampling.release_tip in the
+    estimate, which on the goal table keeps the held object's centre of mass
+    FetchConfig.goal_edge_margin inside the edge: a nudge never moves it closer, and a
+    planned release there (the estimate holds the object elsewhere in the cup than the
+    planner's particle) is nudged inward."""
 
     step: float = 0.015
     """Spacing (m) of the rings of nearby centres ..."""
@@ -337,7 +342,8 @@ class MotionPlanner:
                 break
         if not clear:
             raise MotionError(Failure.INVALID_ACTION, "the released object would collide in "
-                              "the scene estimate, at the planned pose and every nudged one")
+                              "the scene estimate (or stand within goal_edge_margin of the "
+                              "goal table's edge), at the planned pose and every nudged one")
         if not reachable:
             raise MotionError(Failure.NO_IK_SOLUTION, "release pose out of reach")
         return None

@@ -7,7 +7,8 @@ contact and the approach above it (same branch), a free descent and lift, and an
 motion to the approach.
 PLACE: a centre in the goal (place_goal_probability, when the held object is the
 particle's target) or else in the cabinet, and a yaw change; the released object must be
-clear of everything, then the same IK / descent / motion checks.
+clear of everything and, on the goal table, have its centre of mass goal_edge_margin
+inside the table's edges; then the same IK / descent / motion checks.
 Both assume the World shows the particle (scene.load_state) and leave its arm moved.
 Every try begins with a checkpoint(), so a cancel stops a sampler between tries (and
 an OMPL query through the motion planner's stop test) instead of after all of them.
@@ -25,7 +26,7 @@ from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.types import PICK, PLACE, FetchAction, FetchState
 from pgp_planner.pomcpow.interrupt import checkpoint
 from pgp_planner.pomcpow.rng import FastRng
-from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, SHELF_TOP
+from pgp_world.fixtures import GOAL_CENTER, GOAL_SIZE, GOAL_TOP, SHELF_TOP
 from pgp_world.motion import MotionPlanner
 from pgp_world.transforms import invert, matrix_to_pose, pose_to_matrix, yaw_quaternion
 from pgp_world.world import World
@@ -200,6 +201,27 @@ def in_place_regions(x: float, y: float, config: FetchConfig) -> bool:
     return False
 
 
+def goal_half_extent(config: FetchConfig) -> tuple[float, float]:
+    """Half extents (x, y) of the square about GOAL_CENTER where sample_place draws goal
+    centres: place_goal_half_extent, shrunk to keep goal_edge_margin from the edge."""
+    edge = GOAL_SIZE / 2 - config.goal_edge_margin
+    return (min(config.place_goal_half_extent[0], edge),
+            min(config.place_goal_half_extent[1], edge))
+
+
+def centre_of_mass(world: World, index: int) -> np.ndarray:
+    """World position of object index's centre of mass as the World shows it now."""
+    body, client = world.object_ids[index], world.client
+    position, _ = p.getBasePositionAndOrientation(body, physicsClientId=client)
+    # PyBullet's base pose is its inertial frame: the centre of mass itself.
+    return np.asarray(position, dtype=float)
+
+
+def goal_edge_distance(xy: np.ndarray) -> float:
+    """How far (m) xy lies inside the goal table's nearest edge (negative: outside)."""
+    return float(GOAL_SIZE / 2 - np.max(np.abs(np.asarray(xy)[:2] - np.asarray(GOAL_CENTER))))
+
+
 def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
                  config: FetchConfig, goal_only: bool = False) -> FetchAction | None:
     """A PLACE of the held object passing every test, or None after config.place_tries;
@@ -211,7 +233,7 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
     for _ in range(config.place_tries):
         checkpoint()
         if rng.random() < goal_probability:
-            center, half, surface = GOAL_CENTER, config.place_goal_half_extent, GOAL_TOP
+            center, half, surface = GOAL_CENTER, goal_half_extent(config), GOAL_TOP
         else:
             center, half, surface = (config.place_cabinet_center,
                                      config.place_cabinet_half_extent, SHELF_TOP)
@@ -245,16 +267,21 @@ def realise_pick(world: World, planner: MotionPlanner, state: FetchState, index:
 def release_tip(world: World, state: FetchState, position: np.ndarray, dyaw: float,
                 config: FetchConfig) -> tuple[np.ndarray, np.ndarray] | None:
     """The tip pose that releases the held object at position with yaw changed by dyaw,
-    or None when the released object would not be clear of everything."""
+    or None when the released object would not be clear of everything, or would stand on
+    the goal table with its centre of mass within goal_edge_margin of the table's edge
+    (the true grasp sits a few cm from the believed one: there it topples off), or just
+    beyond it."""
     held = state.objects[state.held]
     offset = invert(held_tip_offset(world, state))
     released = pose_to_matrix(position, yaw_quaternion(held.yaw + dyaw))
     tip = matrix_to_pose(released @ offset)
     world.suction_off()
     world.set_object_pose(state.held, position, yaw_quaternion(held.yaw + dyaw))
-    clear = _clear(world, state.held, config)
+    com = centre_of_mass(world, state.held)
+    edge = goal_edge_distance(com)
+    ok = abs(edge) >= config.goal_edge_margin and _clear(world, state.held, config)
     load_held(world, state)
-    return tip if clear else None
+    return tip if ok else None
 
 
 def _place_motion(world: World, planner: MotionPlanner, state: FetchState,
