@@ -73,7 +73,7 @@ def test_killed_node_is_back_and_publishing_within_5_s(tmp_path: Path) -> None:
             assert graph.processes["sim_bridge"].pid != old_pid
         finally:
             client.close()
-    assert "sim_bridge exited with code -9; restarting in 0.5 s (restart 1)" in announced
+    assert "sim_bridge exited with code -9; restarting in 0.1 s (restart 1)" in announced
 
 
 def _stderr_lines(proc: subprocess.Popen[str]) -> queue.Queue[str]:
