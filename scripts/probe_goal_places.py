@@ -33,57 +33,29 @@ from collections import defaultdict
 import numpy as np
 
 from pgp_executor.execution import run_action
-from pgp_executor.motion import MotionPlanner, Segment
+from pgp_executor.motion import MotionPlanner
+from pgp_launch.in_process_arm import SimulationArm
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.domain import FetchDomain
-from pgp_planner.domains.fetch.scene import ensure_scene, load_state, object_pose
+from pgp_planner.domains.fetch.scene import object_pose
 from pgp_planner.domains.fetch.types import FetchState, ObjectPose
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.fixtures import GOAL_CENTER, GOAL_SIZE, SHELF_TOP
 from pgp_world.objects import DRILL, DRIVER, HAMMER, TARGET_BOX, ObjectClass
 from pgp_world.world import World
 from sim_bridge.config import SimBridgeConfig
-from sim_bridge.simulation import Simulation, TrajectoryStatus
-from sim_bridge.trajectory import JointTrajectoryPlan
+from sim_bridge.simulation import Simulation
 
 CLASSES = (TARGET_BOX, HAMMER, DRILL, DRIVER)
 SHELF_SPOT = (0.45, 0.0)
 
 
-class SimArm:
-    """execution.Arm on sim_bridge's Simulation, stepped as fast as it computes."""
+class SimArm(SimulationArm):
+    """The arm on sim_bridge's Simulation, stepped as fast as it computes."""
 
     def __init__(self) -> None:
-        self.sim = Simulation(SimBridgeConfig(scenario="known_classes", seed=0,
-                                              image_width=32, image_height=24))
-        self._scene = None
-
-    def load(self, state: FetchState) -> None:
-        self._scene = ensure_scene(self.sim.world, state, self._scene)
-        load_state(self.sim.world, state)
-        self.sim.world.command_joint_positions(state.joints)
-
-    def joints(self) -> np.ndarray:
-        return self.sim.world.joint_positions()
-
-    def follow(self, segment: Segment) -> tuple[bool, str]:
-        execution = self.sim.start_trajectory(
-            JointTrajectoryPlan(segment.times[1:], segment.positions[1:]))
-        while execution.status is TrajectoryStatus.RUNNING:
-            self.sim.advance_to(self.sim.sim_time + 0.05)
-        return execution.status is TrajectoryStatus.SUCCEEDED, execution.message
-
-    def set_suction(self, enable: bool) -> tuple[bool, str]:
-        result = self.sim.set_suction(enable)
-        return self.sim.world.holding, result.reason
-
-    def touching(self) -> bool:
-        return self.sim.world.grasp_contact
-
-    def holding(self) -> bool:
-        return self.sim.world.holding
-
-    contact = touching
+        super().__init__(Simulation(SimBridgeConfig(scenario="known_classes", seed=0,
+                                                    image_width=32, image_height=24)))
 
     def settle(self, seconds: float = 1.0) -> None:
         self.sim.world.step(int(seconds / self.sim.world.config.time_step))

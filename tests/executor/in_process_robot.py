@@ -14,8 +14,9 @@ import numpy as np
 from pgp_executor.execution import run_action
 from pgp_executor.goal_check import GoalView
 from pgp_executor.loop import ActOutcome, PlanOutcome
-from pgp_executor.motion import MotionPlanner, Segment
+from pgp_executor.motion import MotionPlanner
 from pgp_executor.observation import planner_observation
+from pgp_launch.in_process_arm import SimulationArm
 from pgp_planner.domains.fetch.belief import FetchFilter, initial_belief
 from pgp_planner.domains.fetch.config import FetchConfig
 from pgp_planner.domains.fetch.scene import state_from_world
@@ -25,15 +26,14 @@ from pgp_planner.pomcpow import History, ParticleBelief
 from pgp_planner.service import FetchPlanner, PlannerConfig
 from pgp_world.camera import goal_camera
 from sim_bridge.config import SimBridgeConfig
-from sim_bridge.simulation import Simulation, TrajectoryStatus
-from sim_bridge.trajectory import JointTrajectoryPlan
+from sim_bridge.simulation import Simulation
 
 
-class InProcessRobot:
+class InProcessRobot(SimulationArm):
     def __init__(self, seed: int, simulations: int = 8, particles: int = 10) -> None:
+        super().__init__(Simulation(SimBridgeConfig(scenario="known_classes", seed=seed,
+                                                    image_width=160, image_height=120)))
         self.config = FetchConfig()
-        self.sim = Simulation(SimBridgeConfig(scenario="known_classes", seed=seed,
-                                              image_width=160, image_height=120))
         self.planner = FetchPlanner(PlannerConfig())
         self.motion = MotionPlanner(self.config)
         self.filter = FetchFilter(self.planner.domain)
@@ -81,29 +81,6 @@ class InProcessRobot:
     def observe_goal(self) -> GoalView:
         """The goal camera's frame, rendered now from the simulation (as sim_bridge does)."""
         return render_goal_view(self.sim.world, self.sim.sim_time)
-
-    # ----- execution.Arm, on the simulation -----
-    def joints(self) -> np.ndarray:
-        return self.sim.world.joint_positions()
-
-    def follow(self, segment: Segment) -> tuple[bool, str]:
-        plan = JointTrajectoryPlan(segment.times[1:], segment.positions[1:])
-        execution = self.sim.start_trajectory(plan)
-        while execution.status is TrajectoryStatus.RUNNING:
-            self.sim.advance_to(self.sim.sim_time + 0.05)
-        return execution.status is TrajectoryStatus.SUCCEEDED, execution.message
-
-    def set_suction(self, enable: bool) -> tuple[bool, str]:
-        result = self.sim.set_suction(enable)
-        return self.sim.world.holding, result.reason
-
-    def touching(self) -> bool:
-        return self.sim.world.grasp_contact
-
-    def holding(self) -> bool:
-        return self.sim.world.holding
-
-    contact = touching
 
     def close(self) -> None:
         self.sim.close()
