@@ -53,6 +53,8 @@ nodes:
     module: pgp_belief.node
     nice: 5
     env: {OMP_NUM_THREADS: "1"}
+    parameters:
+      scenario: unknown_classes
   - name: pgp_planner
     module: pgp_planner.node
     env: {OMP_NUM_THREADS: "1"}

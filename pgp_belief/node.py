@@ -64,6 +64,10 @@ from pgp_world.robot_description import ARM_JOINT_NAMES
 
 @dataclass(frozen=True)
 class BeliefNodeConfig:
+    scenario: str = "unknown_classes"
+    """The object classes the belief's particles are drawn from (the graph's scenario);
+    it was fixed to unknown_classes, so a known-class graph hypothesised hammers and
+    drills for the known target box."""
     world_frame: str = "world"
     n_particles: int = 32
     n_shape: int = 8
@@ -92,7 +96,7 @@ class BeliefNode(Node):
     def __init__(self) -> None:
         super().__init__("pgp_belief")
         self.config = c = declare_config(self, BeliefNodeConfig)
-        domain = FetchDomain(scenario="unknown_classes")
+        domain = FetchDomain(scenario=c.scenario)
         generator_config = GeneratorConfig(n_shape=c.n_shape, n_pose=c.n_pose,
                                            n_particles=c.n_particles)
         self.generator = (

@@ -90,13 +90,30 @@ class EpisodeError(RuntimeError):
     """The episode could not run (the graph came up without the executor's action)."""
 
 
+def scenario_model(folder: str, scenario: str) -> str:
+    """The shipped model folder of ``folder``'s method for ``scenario``
+    (models/fetch/<method>_<unknown|known>), or "" when none is shipped for it (the
+    method then answers MODEL_UNAVAILABLE rather than guide with the other scenario's
+    networks)."""
+    path = Path(folder)
+    method = path.name.rsplit("_", 1)[0]
+    suffix = "known" if scenario == "known_classes" else "unknown"
+    candidate = path.with_name(f"{method}_{suffix}")
+    root = Path(__file__).resolve().parent.parent
+    return str(candidate) if (root / candidate).is_dir() or candidate.is_dir() else ""
+
+
 def demo_graph(config: GraphConfig, scenario: str, seed: int) -> GraphConfig:
-    """The graph with the scene and every scenario-dependent node set to ``scenario``."""
+    """The graph with the scene and every scenario-dependent node set to ``scenario``,
+    the planner's networks included."""
     nodes = []
     for node in config.nodes:
         parameters = dict(node.parameters)
         if "scenario" in parameters:
             parameters["scenario"] = scenario
+        for key, value in node.parameters.items():
+            if key.startswith("model_") and value:
+                parameters[key] = scenario_model(str(value), scenario)
         if node.name == "sim_bridge":
             parameters["seed"] = seed
         nodes.append(dataclasses.replace(node, parameters=parameters))

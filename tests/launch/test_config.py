@@ -13,6 +13,7 @@ from pgp_launch.config import (
     load_graph_config,
     parse_graph_config,
 )
+from pgp_launch.demo import demo_graph
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -123,3 +124,18 @@ def test_the_demo_graph_runs_the_robot_side_on_simulated_time() -> None:
     for node in config.nodes:
         if node.name in ("pgp_perception", "pgp_belief", "pgp_planner"):
             assert node.env.get("OMP_NUM_THREADS") == "1", node.name
+
+
+def test_a_known_class_demo_runs_the_known_class_model_in_every_node() -> None:
+    """sim_bridge, belief, planner and executor all get the scenario (the belief node had
+    unknown_classes fixed), and the planner the networks shipped for it."""
+    config = demo_graph(load_graph_config(REPO / "config" / "graph.yaml"), "known_classes", 3)
+    nodes = {n.name: n.parameters for n in config.nodes}
+    for name in ("sim_bridge", "pgp_belief", "pgp_planner", "pgp_executor"):
+        assert nodes[name]["scenario"] == "known_classes", name
+    planner = nodes["pgp_planner"]
+    assert planner["model_pgp"] == "models/fetch/pgp_known"
+    assert planner["model_sf_pgp"] == planner["model_igp"] == ""  # none shipped: refused
+    unknown = demo_graph(load_graph_config(REPO / "config" / "graph.yaml"), "unknown_classes", 0)
+    assert {n.name: n.parameters for n in unknown.nodes}["pgp_planner"]["model_igp"] == \
+        "models/fetch/igp_unknown"
