@@ -89,11 +89,6 @@ class GoalLine(Generic[T]):
         with self._lock:
             return self._running
 
-    @property
-    def is_open(self) -> bool:
-        with self._lock:
-            return self._open
-
     def waiting(self) -> int:
         """How many goals wait."""
         with self._lock:
