@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,18 +90,8 @@ class BagReader:
         self._expected_from = "statistics"
         self._metadata_counts: dict[str, int] = {}
         self._summary: Summary | None = None
-        try:
-            file = McapFile(self.storage)
-        except OSError as err:
-            raise BagStorageError(f"{self.storage}: cannot open: {err.strerror}") from None
-        try:
+        with self._storage_file() as file:
             self.topics = self._open(file, metadata)
-        except (CorruptError, CutShortError, ChunkDamageError) as err:
-            raise self._storage_error(err) from None
-        except OSError as err:
-            raise BagStorageError(f"{self.storage}: cannot read: {err.strerror}") from None
-        finally:
-            file.close()
 
     # -- opening ----------------------------------------------------------------------
 
@@ -253,6 +244,22 @@ class BagReader:
 
     # -- reading ----------------------------------------------------------------------
 
+    @contextmanager
+    def _storage_file(self) -> Iterator[McapFile]:
+        """The open .mcap; its damage and I/O errors become BagStorageError."""
+        try:
+            file = McapFile(self.storage)
+        except OSError as err:
+            raise BagStorageError(f"{self.storage}: cannot open: {err.strerror}") from None
+        try:
+            yield file
+        except (CorruptError, CutShortError, ChunkDamageError) as err:
+            raise self._storage_error(err) from None
+        except OSError as err:
+            raise BagStorageError(f"{self.storage}: cannot read: {err.strerror}") from None
+        finally:
+            file.close()
+
     def _storage_error(self, err: Exception) -> BagStorageError:
         if isinstance(err, ChunkDamageError):
             topics = sorted({self._channels[c].topic if c in self._channels else f"channel {c}"
@@ -278,18 +285,8 @@ class BagReader:
         only if given. Raises BagStorageError on the first damaged chunk, and at the end
         if the messages read do not add up to the bag's counts."""
         wanted = None if topics is None else set(topics)
-        try:
-            file = McapFile(self.storage)
-        except OSError as err:
-            raise BagStorageError(f"{self.storage}: cannot open: {err.strerror}") from None
-        try:
+        with self._storage_file() as file:
             yield from self._read(file, wanted)
-        except (CorruptError, CutShortError, ChunkDamageError) as err:
-            raise self._storage_error(err) from None
-        except OSError as err:
-            raise BagStorageError(f"{self.storage}: cannot read: {err.strerror}") from None
-        finally:
-            file.close()
 
     def _read(self, file: McapFile, wanted: set[str] | None) -> Iterator[BagMessage]:
         channels = dict(self._channels)

@@ -117,6 +117,13 @@ class _Strict(ReadDataStream):
         return super().read(length)
 
 
+_RECORDS = {Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.CHUNK: Chunk,
+            Opcode.MESSAGE_INDEX: MessageIndex, Opcode.DATA_END: DataEnd,
+            Opcode.HEADER: Header, Opcode.STATISTICS: Statistics,
+            Opcode.CHUNK_INDEX: ChunkIndex}
+"""The records the reader parses (besides messages, which need their length), by opcode."""
+
+
 def _parse(opcode: int, body: bytes) -> object | None:
     """The mcap record in ``body``; None for records the reader does not need."""
     stream = _Strict(body)
@@ -125,23 +132,8 @@ def _parse(opcode: int, body: bytes) -> object | None:
             if len(body) < _MIN_MESSAGE_BODY:
                 raise CorruptError(f"a message record of {len(body)} bytes")
             return Message.read(stream, len(body))
-        if opcode == Opcode.SCHEMA:
-            return Schema.read(stream)
-        if opcode == Opcode.CHANNEL:
-            return Channel.read(stream)
-        if opcode == Opcode.CHUNK:
-            return Chunk.read(stream)
-        if opcode == Opcode.MESSAGE_INDEX:
-            return MessageIndex.read(stream)
-        if opcode == Opcode.DATA_END:
-            return DataEnd.read(stream)
-        if opcode == Opcode.HEADER:
-            return Header.read(stream)
-        if opcode == Opcode.STATISTICS:
-            return Statistics.read(stream)
-        if opcode == Opcode.CHUNK_INDEX:
-            return ChunkIndex.read(stream)
-        return None
+        record = _RECORDS.get(opcode)
+        return None if record is None else record.read(stream)
     except (EndOfFile, struct.error, UnicodeDecodeError, ValueError, OverflowError) as err:
         name = Opcode(opcode).name if opcode in Opcode._value2member_map_ else hex(opcode)
         raise CorruptError(f"a {name} record does not parse ({type(err).__name__})") from None

@@ -270,11 +270,8 @@ class PlannerNode(Node):
 
         try:
             request = plan_request(goal, self.joint_limits, self.plan_limits, must_stop)
-            self.planner.check(request)
         except MessageRejected as err:
             return self._abort(goal_handle, result, err.code, err.reason)
-        except PlannerError as err:
-            return self._abort(goal_handle, result, ERROR_CODES[type(err)], str(err))
         except ConversionStopped:
             if goal_handle.is_cancel_requested:
                 return self._abort(goal_handle, result, Plan.Result.CANCELED,
