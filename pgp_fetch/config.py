@@ -96,6 +96,13 @@ class FetchConfig:
     place_clearance: float = 0.005
     """A released object must be this far (m) from every other object and wall."""
     motion: MotionConfig = field(default_factory=MotionConfig)
+    transit_lifts: tuple[float, ...] = (0.1, 0.2)
+    """Heights (m) above the start and goal tips of the lifted waypoints a transit tries
+    before RRTConnect (sampling.transit_chains): a held object hanging below the
+    approach pose sweeps through the tops of the objects it passes."""
+    retreat_x: float = 0.2
+    """x (m) of the retreat waypoints tried after them: the cabinet's front is at 0.32,
+    so a held object up to about 20 cm long clears it there."""
     # --- observation ---
     camera: CameraConfig = field(default_factory=lambda: CameraConfig(width=64, height=64))
     cloud_points: int = 96

@@ -74,13 +74,18 @@ class FetchDomain:
         checkpoint()
         self.show(state)
         if applicable(state, action):
-            next_state = execute(self.world, state, action, self.config)
+            next_state = execute(self.world, state, action, self.config, self._free_path)
         else:
             next_state = failed_state(state)
         observation = render_observation(self.world, self.config)
         next_state = _with_cloud(next_state, observation)
         return next_state, observation, self.reward(state, action, next_state), \
             next_state.terminal
+
+    def _free_path(self, path: np.ndarray) -> bool:
+        """Whether the arm (and what it holds) touches nothing along path, checked at
+        the waypoints kinematic execution would step through."""
+        return not self.planner.checker.path_collides(path, step=self.config.follow_step)
 
     def reward(self, state: FetchState, action: FetchAction, next_state: FetchState) -> float:
         """+100 success, -100 failure, -1 otherwise."""
@@ -106,14 +111,18 @@ class FetchDomain:
         """Images are continuous: every generated observation is new."""
         return None
 
-    def sample_action(self, state: FetchState, rng: FastRng) -> FetchAction | None:
+    def sample_action(self, state: FetchState, rng: FastRng, transit: bool = True
+                      ) -> FetchAction | None:
         """PICK when the cup is free, else PLACE of the held object; None if no sample
-        passes the tests."""
+        passes the tests. Without transit, the motion to the approach is not planned
+        (FetchAction.transit_planned)."""
         checkpoint()
         self.show(state)
         if state.held < 0:
-            return sample_pick(self.world, self.planner, state, rng, self.config)
-        return sample_place(self.world, self.planner, state, rng, self.config)
+            return sample_pick(self.world, self.planner, state, rng, self.config,
+                               transit=transit)
+        return sample_place(self.world, self.planner, state, rng, self.config,
+                            transit=transit)
 
     def sample_goal_place(self, state: FetchState, rng: FastRng) -> FetchAction | None:
         """A PLACE of the held object in the goal region (None if none passes the tests)."""
@@ -126,9 +135,32 @@ class FetchDomain:
         return sample_pick(self.world, self.planner, state, rng, self.config, index)
 
     def rollout_action(self, state: FetchState, rng: FastRng) -> FetchAction:
-        """The random sampler; the infeasible sentinel (a failure) when it finds nothing."""
-        action = self.sample_action(state, rng)
+        """The random rollout policy: the sampler's PICK or PLACE with every test but the
+        transit's (its motion is assumed, FetchAction.transit_planned: planning it was
+        most of an unguided search, and a rollout is a value estimate, not a plan); the
+        infeasible sentinel (a failure) when it finds nothing."""
+        action = self.sample_action(state, rng, transit=False)
         return infeasible_action() if action is None else action
+
+    def rollout_return(self, state: FetchState, steps: int, rng: FastRng,
+                       discount: float) -> tuple[float, bool]:
+        """(discounted return, success) of a random rollout of at most steps actions:
+        rollout_action and step's transition and rewards, without rendering the
+        observations nobody reads (the search's rollout hook calls this unless it
+        records the rollout)."""
+        total, scale = 0.0, 1.0
+        for _ in range(steps):
+            checkpoint()
+            action = self.rollout_action(state, rng)
+            self.show(state)
+            next_state = (execute(self.world, state, action, self.config, self._free_path)
+                          if applicable(state, action) else failed_state(state))
+            total += scale * self.reward(state, action, next_state)
+            scale *= discount
+            if next_state.terminal:
+                return total, next_state.succeeded
+            state = next_state
+        return total, False
 
     # ----- Motion queries in the World as last shown (the executor's and belief's API) -----
     def top_contact(self, index: int, xy: np.ndarray, top_z: float, cup_margin: float = 0.0

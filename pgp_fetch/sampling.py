@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import pybullet as p
@@ -82,11 +83,12 @@ def nearby_ik(world: World, tip: np.ndarray, orientation: np.ndarray,
 
 
 def _motion(world: World, planner: MotionPlanner, state: FetchState, tip: np.ndarray,
-            orientation: np.ndarray, config: FetchConfig, pick: int, seed: int
-            ) -> tuple[np.ndarray, np.ndarray] | None:
+            orientation: np.ndarray, config: FetchConfig, pick: int, seed: int,
+            transit: bool = True) -> tuple[np.ndarray, np.ndarray] | None:
     """(path to the approach, goal joints) for a contact / release tip pose, every segment
     collision-free; pick is the object a PICK grasps (-1 for PLACE). The descent may
-    touch the picked object; the lift carries it (PICK) or leaves the released one."""
+    touch the picked object; the lift carries it (PICK) or leaves the released one.
+    Without transit the path is the approach alone, the transit to it unplanned."""
     goal = world.inverse_kinematics(tip, orientation, seed=state.joints)
     if goal is None:
         return None
@@ -99,8 +101,39 @@ def _motion(world: World, planner: MotionPlanner, state: FetchState, tip: np.nda
         return None
     if not _lift_free(world, planner, state, goal, approach, pick):
         return None
-    path = planner.plan(state.joints, approach, seed)
+    if not transit:
+        return approach[None], goal
+    path = planner.plan(state.joints, approach, seed,
+                        via=transit_chains(world, state.joints, approach, config))
     return None if path is None else (path, goal)
+
+
+def _moved_tip(world: World, joints: np.ndarray, offset: np.ndarray | None = None,
+               x: float | None = None) -> np.ndarray | None:
+    """The joints with the tip moved (orientation kept) by offset or to x, on the
+    joints' IK branch; None without IK there."""
+    tip, orientation = world.tool_pose(joints)
+    target = tip + offset if offset is not None else np.array([x, tip[1], tip[2]])
+    return nearby_ik(world, target, orientation, joints)
+
+
+def transit_chains(world: World, start: np.ndarray, goal: np.ndarray, config: FetchConfig
+                   ) -> Iterator[list[np.ndarray]]:
+    """Via waypoints for a transit that the straight joint move cannot make, as a person
+    moves a thing on a shelf: up above the other objects' tops, across, and down again
+    (config.transit_lifts, lowest first), else out of the cabinet to config.retreat_x,
+    across in front of it, and in again. Lazy: the IK of a chain is solved only when the
+    ones before it collided."""
+    for lift in config.transit_lifts:
+        offset = np.array([0.0, 0.0, lift])
+        up = _moved_tip(world, start, offset)
+        down = None if up is None else _moved_tip(world, goal, offset)
+        if down is not None:
+            yield [up, down]
+    retreats = [q for q in (start, goal) if world.tool_pose(q)[0][0] > config.retreat_x]
+    chain = [_moved_tip(world, q, x=config.retreat_x) for q in retreats]
+    if chain and all(q is not None for q in chain):
+        yield chain
 
 
 def _lift_free(world: World, planner: MotionPlanner, state: FetchState, goal: np.ndarray,
@@ -134,7 +167,8 @@ def load_held(world: World, state: FetchState) -> None:
 
 
 def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
-                config: FetchConfig, index: int | None = None) -> FetchAction | None:
+                config: FetchConfig, index: int | None = None, transit: bool = True
+                ) -> FetchAction | None:
     """A PICK (of object `index`, default any) passing every test, or None.
 
     The object is drawn first, uniformly among those not held, then up to
@@ -162,7 +196,7 @@ def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: Fa
                 continue
             point, normal = contact
             action = realise_pick(world, planner, state, index, point, normal, config,
-                                  _seed(rng))
+                                  _seed(rng), transit)
             if action is not None:
                 return action
     return None
@@ -223,9 +257,10 @@ def goal_edge_distance(xy: np.ndarray) -> float:
 
 
 def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
-                 config: FetchConfig, goal_only: bool = False) -> FetchAction | None:
+                 config: FetchConfig, goal_only: bool = False, transit: bool = True
+                 ) -> FetchAction | None:
     """A PLACE of the held object passing every test, or None after config.place_tries;
-    goal_only: in the goal region whatever is held."""
+    goal_only: in the goal region whatever is held; transit: see _motion."""
     held = state.objects[state.held]
     height = float(held.size[2])
     goal_probability = config.place_goal_probability if held.is_target else 0.0
@@ -245,7 +280,7 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
         if release is None:
             continue
         action = _place_motion(world, planner, state, position, dyaw, release, config,
-                               _seed(rng))
+                               _seed(rng), transit)
         if action is not None:
             return action
     return None
@@ -253,15 +288,15 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
 
 def realise_pick(world: World, planner: MotionPlanner, state: FetchState, index: int,
                  point: np.ndarray, normal: np.ndarray, config: FetchConfig,
-                 seed: int) -> FetchAction | None:
+                 seed: int, transit: bool = True) -> FetchAction | None:
     """The PICK of object index at a contact (already tested on the face), with its
     motion; None when IK, the descent, the lift or the motion plan fails. The executor
     calls this for the planner's chosen contact in its own scene estimate."""
-    planned = _motion(world, planner, state, point, DOWN, config, index, seed)
+    planned = _motion(world, planner, state, point, DOWN, config, index, seed, transit)
     if planned is None:
         return None
     path, goal = planned
-    return FetchAction(PICK, index, point, normal, np.zeros(3), 0.0, goal, path)
+    return FetchAction(PICK, index, point, normal, np.zeros(3), 0.0, goal, path, transit)
 
 
 def release_tip(world: World, state: FetchState, position: np.ndarray, dyaw: float,
@@ -286,12 +321,13 @@ def release_tip(world: World, state: FetchState, position: np.ndarray, dyaw: flo
 
 def _place_motion(world: World, planner: MotionPlanner, state: FetchState,
                   position: np.ndarray, dyaw: float, release: tuple[np.ndarray, np.ndarray],
-                  config: FetchConfig, seed: int) -> FetchAction | None:
-    planned = _motion(world, planner, state, *release, config, -1, seed)
+                  config: FetchConfig, seed: int, transit: bool = True) -> FetchAction | None:
+    planned = _motion(world, planner, state, *release, config, -1, seed, transit)
     if planned is None:
         return None
     path, goal = planned
-    return FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), position, dyaw, goal, path)
+    return FetchAction(PLACE, -1, np.zeros(3), np.zeros(3), position, dyaw, goal, path,
+                       transit)
 
 
 def realise_place(world: World, planner: MotionPlanner, state: FetchState,

@@ -14,6 +14,7 @@ infeasible in this state; success when the unheld target rests on the goal.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 
 import numpy as np
 
@@ -42,7 +43,21 @@ def applicable(state: FetchState, action: FetchAction) -> bool:
     return action.kind == PLACE and state.held >= 0
 
 
-def _move(world: World, path: np.ndarray, config: FetchConfig) -> None:
+FreePath = Callable[[np.ndarray], bool]
+"""Whether a joint path (with what the cup holds) touches nothing in the World's scene."""
+
+
+def _move(world: World, path: np.ndarray, config: FetchConfig,
+          free: FreePath | None = None) -> None:
+    """Follow path. Kinematic execution of a path that free() finds touching nothing
+    jumps to its end: the contact solver has nothing to respond to along it, and one
+    collision check is a third of a physics step (the transits between actions were most
+    of a search's physics)."""
+    if config.execution == "kinematic" and free is not None:
+        if free(path):
+            world.set_joint_positions(path[-1])
+            return
+        world.pose_arm(path[0])
     dense = densify(path, config.follow_step)
     rate = 1.0 / world.config.time_step
     for previous, q in itertools.pairwise(dense):
@@ -64,18 +79,22 @@ def guard_depth(contact: np.ndarray, config: FetchConfig) -> float:
 
 
 def _guarded_descent(world: World, approach: np.ndarray, goal: np.ndarray,
-                     config: FetchConfig) -> np.ndarray:
+                     config: FetchConfig, free: FreePath | None = None) -> np.ndarray:
     """A PICK's descent from the approach through the planned contact and on, at most
     guard_depth further, until the cup touches an object; the joints where it stopped.
     Contact is tested guard_checks times per waypoint on the posed arm, before physics
     responds (a physics step reacts to a contact ahead of the moving cup and pushes the
-    object away from it)."""
+    object away from it). With free (the scene's path test), the waypoints the cup
+    reaches without coming near an object are jumped over when free() finds the way
+    there touching nothing (_skip_free_descent)."""
     tip, orientation = world.tool_pose(goal)
     depth = guard_depth(tip, config)
     lower = None if depth <= 0.0 else nearby_ik(world, tip - np.array([0.0, 0.0, depth]),
                                                 orientation, goal)
     path = np.stack([approach, goal] if lower is None else [approach, goal, lower])
     dense = densify(path, config.follow_step)
+    if free is not None and config.execution == "kinematic":
+        dense = dense[_skip_free_descent(world, dense, config, free):]
     rate = 1.0 / world.config.time_step
     fractions = np.arange(1, config.guard_checks + 1) / config.guard_checks
     for previous, q in itertools.pairwise(dense):
@@ -95,6 +114,31 @@ def _guarded_descent(world: World, approach: np.ndarray, goal: np.ndarray,
     return dense[-1]
 
 
+_DESCENT_MARGIN = 0.01
+"""Metres of the cup's clearance to the objects that a skipped descent leaves unused: the
+joint-space waypoints drift from the straight vertical line by millimetres."""
+
+
+def _skip_free_descent(world: World, dense: np.ndarray, config: FetchConfig,
+                       free: FreePath) -> int:
+    """How many waypoints of a descent the arm jumps over (it is put at the last one):
+    those that lower the cup less than its clearance to every object (less a margin),
+    when free() finds the way to the last one touching nothing; 0 otherwise."""
+    reach = world.cup_clearance(config.approach_distance + config.guard_depth)
+    allowed = reach - _DESCENT_MARGIN
+    start = world.tool_pose(dense[0])[0][2]
+    last = 0
+    for k in range(1, len(dense)):
+        if start - world.tool_pose(dense[k])[0][2] >= allowed:
+            break
+        last = k
+    if last == 0 or not free(dense[: last + 1]):
+        world.pose_arm(dense[0])
+        return 0
+    world.set_joint_positions(dense[last])
+    return last
+
+
 def _settle(world: World, config: FetchConfig) -> None:
     if config.execution != "kinematic":
         world.step(config.max_settle_steps)
@@ -110,20 +154,24 @@ def _settle(world: World, config: FetchConfig) -> None:
 
 
 def execute(world: World, state: FetchState, action: FetchAction,
-            config: FetchConfig) -> FetchState:
-    """Run an applicable action on world (which shows `state`); the resulting state."""
+            config: FetchConfig, free: FreePath | None = None) -> FetchState:
+    """Run an applicable action on world (which shows `state`); the resulting state.
+    free: the scene's path test, with which free motions skip the physics (_move)."""
     path = np.asarray(action.path)
-    if np.max(np.abs(path[0] - state.joints)) > 1e-6:
-        path = np.vstack([state.joints, path])
-    _move(world, path, config)
+    if not action.transit_planned:
+        world.set_joint_positions(path[-1])
+    else:
+        if np.max(np.abs(path[0] - state.joints)) > 1e-6:
+            path = np.vstack([state.joints, path])
+        _move(world, path, config, free)
     if action.kind == PICK:
-        stopped = _guarded_descent(world, path[-1], action.joint_goal, config)
+        stopped = _guarded_descent(world, path[-1], action.joint_goal, config, free)
         world.suction_on()
     else:
         stopped = action.joint_goal
-        _move(world, np.stack([path[-1], stopped]), config)
+        _move(world, np.stack([path[-1], stopped]), config, free)
         world.suction_off()
-    _move(world, np.stack([stopped, path[-1]]), config)
+    _move(world, np.stack([stopped, path[-1]]), config, free)
     _settle(world, config)
     return read_state(world, state, config)
 

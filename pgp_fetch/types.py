@@ -76,6 +76,12 @@ class FetchAction:
     """(6,) joints with the cup at the contact (PICK) or the object at release (PLACE)."""
     path: np.ndarray
     """(K, 6) joint waypoints of the planned motion; empty (0, 6) for none."""
+    transit_planned: bool = True
+    """False for the random rollout's actions (FetchDomain.rollout_action): only the
+    approach is known (path holds it alone), the transit there is assumed free and the
+    arm is put at the approach without a motion; every action of the tree, and every one
+    the robot runs, has its transit planned."""
+
     @property
     def feasible(self) -> bool:
         """False for the sentinel a rollout takes when no action can be sampled."""

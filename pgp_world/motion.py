@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,7 +97,9 @@ class CollisionChecker:
 
 
 class MotionPlanner:
-    """Collision-free joint paths: the straight segment when it is free, else RRTConnect."""
+    """Collision-free joint paths: the straight segment when it is free, else the first
+    free chain through the caller's via waypoints (e.g. retreats out of a cabinet), else
+    RRTConnect."""
 
     def __init__(self, world: World, config: MotionConfig | None = None,
                  stop_requested: Callable[[], bool] | None = None) -> None:
@@ -126,9 +128,13 @@ class MotionPlanner:
         return not self.checker.collides(q, self._allowed)
 
     def plan(self, start: np.ndarray, goal: np.ndarray, seed: int,
-             allowed: Iterable[int] = ()) -> np.ndarray | None:
+             allowed: Iterable[int] = (),
+             via: Iterable[Sequence[np.ndarray]] = ()) -> np.ndarray | None:
         """Waypoints (K, 6) from start to goal, free at check_step resolution, or None.
 
+        via: candidate chains of joint waypoints, tried in order as straight segments
+        start -> chain -> goal before RRTConnect (a chain costs a few hundred collision
+        checks; an RRTConnect query in the cabinet took 0.1-0.5 s).
         The World's arm is left at an arbitrary configuration; callers restore it.
         OMPL's global seed is reset per query so a (scene, query, seed) gives one path.
         """
@@ -141,6 +147,10 @@ class MotionPlanner:
         straight = np.stack([start, goal])
         if not self.checker.path_collides(straight, self._allowed):
             return straight
+        for chain in via:
+            path = np.stack([start, *chain, goal])
+            if not self.checker.path_collides(path, self._allowed):
+                return path
         return self._rrt_connect(start, goal, seed)
 
     def _rrt_connect(self, start: np.ndarray, goal: np.ndarray, seed: int) -> np.ndarray | None:

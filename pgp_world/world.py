@@ -325,6 +325,15 @@ class World:
             )
         ]
 
+    def cup_clearance(self, radius: float) -> float:
+        """Distance (m) from the cup to the nearest object, or radius when none is within
+        it: how far the cup can move before it could touch one."""
+        distances = [point[8] for body in self._bodies
+                     for point in p.getClosestPoints(self.robot, body, radius,
+                                                     linkIndexA=_CUP_LINK,
+                                                     physicsClientId=self.client)]
+        return min([radius, *distances])
+
     @property
     def grasp_contact(self) -> bool:
         """Whether the cup touches an object now."""

@@ -1,7 +1,15 @@
-"""Fetching-domain speed: step time kinematic vs dynamic, sampling, simulations/s, an episode.
+"""Fetching-domain speed: step time kinematic vs dynamic, sampling, simulations/s, an episode,
+and the planning calls of issue 15 side by side.
 
 Run: .venv/bin/python scripts/benchmark_fetch.py [--steps 20] [--simulations 20]
 [--episode-seed 3]. Prints one line per figure (medians over the given counts).
+
+.venv/bin/python scripts/benchmark_fetch.py --calls 5 [--call-simulations 100]: only the
+planning calls, on the demo's first frame (unknown classes, scene seed 0, 20 particles,
+one core per process, OMP_NUM_THREADS=1): unguided serial (the baseline), unguided with 2
+root-parallel workers (the pool kept warm across calls, as a planner keeps it) and
+PGP-guided serial with the shipped networks, each over --calls search seeds; wall and CPU
+seconds per call (median, max).
 """
 
 from __future__ import annotations
@@ -9,6 +17,8 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -19,7 +29,11 @@ from pgp_fetch import (
 )
 from pgp_fetch.scene import state_from_world
 from pgp_planner.fetch_episode import plan_fetch, run_fetch_episode
+from pgp_planner.parallel import ParallelOptions, ParallelPOMCPOW
+from pgp_planner.plan_request import PlanRequest
+from pgp_planner.pomcpow.domain import History
 from pgp_planner.pomcpow.rng import FastRng
+from pgp_planner.service import FetchPlanner, PlannerConfig
 from pgp_world import World
 
 
@@ -71,13 +85,65 @@ def sampling_times(start, n: int) -> tuple[float, float]:
     return statistics.median(picks), statistics.median(places)
 
 
+def _timed(call: Callable[[], object]) -> tuple[float, float]:
+    wall, cpu = time.perf_counter(), time.process_time()
+    call()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _report(name: str, times: list[tuple[float, float]], note: str = "") -> None:
+    walls, cpus = [w for w, _ in times], [c for _, c in times]
+    print(f"{name:34s} wall median {statistics.median(walls):6.2f} s (max {max(walls):6.2f}), "
+          f"CPU of this process {statistics.median(cpus):6.2f} s {note}")
+
+
+def planning_calls(calls: int, simulations: int, scenario: str = "unknown_classes",
+                   scene_seed: int = 0) -> None:
+    """The three planning calls of issue 15's target, in one run."""
+    world = World()
+    world.reset(scenario, scene_seed)
+    start = state_from_world(world)
+    world.close()
+    config = PlannerConfig(scenario=scenario, model_pgp="models/fetch/pgp_unknown")
+    planner = FetchPlanner(config)
+    belief = initial_belief(scenario, start.objects[1:], 20, np.random.default_rng(0),
+                            joints=start.joints, domain=planner.domain)
+    _, o0 = planner.domain.observe(start)
+    history = History([o0], [])
+
+    def request(method: str, seed: int) -> PlanRequest:
+        return PlanRequest(belief, history, simulations, None, method, seed)
+
+    planner.plan(PlanRequest(belief, history, 2, None, "pgp", 0))  # load the networks
+    for method in ("unguided", "pgp"):
+        times = [_timed(lambda m=method, s=seed: planner.plan(request(m, s)))
+                 for seed in range(1, calls + 1)]
+        _report(f"{method} serial, {simulations} sims", times)
+    options = planner.domain.config.search_options(
+        num_simulations=simulations, scenario=scenario, max_depth=planner.domain.config.horizon)
+    factory = partial(FetchDomain, planner.domain.config, scenario=scenario)
+    with ParallelPOMCPOW(factory, options, ParallelOptions(workers=2)) as pool:
+        pool.search(belief, history, seed=0, num_simulations=4)  # start the workers
+        times = [_timed(lambda s=seed: pool.search(belief, history, seed=s))
+                 for seed in range(1, calls + 1)]
+    _report(f"unguided 2 workers, {simulations} sims", times,
+            "(the workers' CPU is not counted)")
+    planner.domain.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--simulations", type=int, default=20)
     parser.add_argument("--particles", type=int, default=20)
     parser.add_argument("--episode-seed", type=int, default=3)
+    parser.add_argument("--calls", type=int, default=0,
+                        help="only time this many planning calls per method")
+    parser.add_argument("--call-simulations", type=int, default=100)
     args = parser.parse_args()
+    if args.calls:
+        planning_calls(args.calls, args.call_simulations)
+        return
     start = _true_start(args.episode_seed)
     for execution in ("kinematic", "dynamic"):
         pick, place = step_times(execution, start, args.steps)

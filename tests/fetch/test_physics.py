@@ -12,6 +12,7 @@ import pytest
 from pgp_fetch import PICK, PLACE, FetchAction, FetchConfig, FetchDomain, FetchState
 from pgp_fetch.sampling import DOWN, realise_place
 from pgp_fetch.transition import guard_depth
+from pgp_planner.pomcpow.hooks import RolloutEvaluator
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, SHELF_TOP
 
@@ -147,3 +148,60 @@ def test_the_guard_stops_short_of_the_surface_below() -> None:
     assert guard_depth(np.array([*GOAL_CENTER, GOAL_TOP + 0.05]), config) == pytest.approx(
         0.05 - config.guard_clearance)
     assert guard_depth(np.array([0.55, 0.0, SHELF_TOP]), config) == 0.0
+
+
+def test_a_free_transit_skips_the_physics_and_ends_where_stepping_it_would(
+        true_start: FetchState) -> None:
+    """FetchDomain.step jumps along a path that touches nothing (transition._move): the
+    objects and the held one end where following it with one physics step per waypoint
+    puts them, and a path that does touch something is still stepped (the sweep test
+    above)."""
+    domain = FetchDomain(FetchConfig(place_goal_probability=1.0))
+    try:
+        rng = FastRng(5)
+        pick = domain.sample_pick(true_start, rng, 0)
+        held, *_ = domain.step(true_start, pick, rng)
+        place = domain.sample_action(held, rng)
+        assert place is not None
+        domain.show(held)
+        assert not domain.planner.checker.path_collides(place.path)
+        jumped, *_ = domain.step(held, place, FastRng(0))
+        domain._free_path = lambda _path: False  # every move stepped through the physics
+        stepped, *_ = domain.step(held, place, FastRng(0))
+        for a, b in zip(jumped.objects, stepped.objects, strict=True):
+            assert np.allclose(a.position, b.position, atol=3e-3)
+        assert jumped.succeeded == stepped.succeeded and jumped.held == stepped.held
+    finally:
+        domain.close()
+
+
+def test_a_skipped_free_descent_stops_where_the_stepped_one_does(domain: FetchDomain,
+                                                                 true_start: FetchState) -> None:
+    """The guarded descent jumps over the waypoints where the cup is far from every
+    object (transition._skip_free_descent): the grasp it makes is the stepped one's."""
+    pick = domain.sample_pick(true_start, FastRng(7), 1)
+    assert pick is not None
+    free_path = domain._free_path
+    jumped, *_ = domain.step(true_start, pick, FastRng(0))
+    domain._free_path = lambda _path: False
+    try:
+        stepped, *_ = domain.step(true_start, pick, FastRng(0))
+    finally:
+        domain._free_path = free_path
+    assert jumped.held == stepped.held == 1
+    assert np.allclose(jumped.joints, stepped.joints, atol=1e-3)
+    for a, b in zip(jumped.objects, stepped.objects, strict=True):
+        assert np.allclose(a.position, b.position, atol=3e-3)
+
+
+def test_the_fast_rollout_returns_what_the_recorded_rollout_does(domain: FetchDomain,
+                                                                 true_start: FetchState) -> None:
+    """FetchDomain.rollout_return (no observations rendered) and the search hook's
+    recorded rollout (rollout_action, then step) give the same return from one stream;
+    rollout actions leave their transit unplanned (FetchAction.transit_planned)."""
+    hook = RolloutEvaluator(domain, 1.0)
+    for seed in range(3):
+        fast, success = domain.rollout_return(true_start, 4, FastRng(seed), 1.0)
+        recorded, trace = hook.rollout(true_start, 4, FastRng(seed), record=True)
+        assert fast == recorded and success == trace.success
+        assert all(not a.transit_planned for a in trace.actions if a.feasible)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pgp_fetch import PICK, PLACE, FetchConfig, FetchDomain, FetchState
-from pgp_fetch.sampling import DOWN, held_tip_offset
+from pgp_fetch.sampling import DOWN, held_tip_offset, transit_chains
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.fixtures import GOAL_CENTER
 from pgp_world.transforms import (
@@ -120,5 +120,37 @@ def test_goal_only_places_reach_the_goal_table(true_start: FetchState) -> None:
             assert action is not None
             assert np.abs(action.place_position[:2] - GOAL_CENTER).max() <= 0.07 + 1e-9
             _check_motion(domain, held, action)
+    finally:
+        domain.close()
+
+
+def test_a_transit_the_straight_move_cannot_make_goes_over_the_tops_not_through_rrt(
+        true_start: FetchState) -> None:
+    """The target, held behind the two boxes at the approach height, carried straight to
+    the front of a box and 5 cm lower sweeps through the box's top;
+    sampling.transit_chains lifts it over (a chain of straight moves, checked like any
+    path) before RRTConnect is tried."""
+    domain = FetchDomain()
+    try:
+        world, planner = domain.world, domain.planner
+        rng = FastRng(2)
+        pick = domain.sample_pick(true_start, rng, 0)
+        held, *_ = domain.step(true_start, pick, rng)
+        domain.show(held)
+        tip, orientation = world.tool_pose(held.joints)
+        other = held.objects[1].position
+        goal_tip = np.array([other[0] - 0.1, other[1], tip[2] - 0.05])
+        goal = world.inverse_kinematics(goal_tip, orientation, seed=held.joints)
+        assert goal is not None
+        assert planner.checker.path_collides(np.stack([held.joints, goal]))
+        chains = list(transit_chains(world, held.joints, goal, domain.config))
+        assert chains and len(chains[0]) == 2  # up, then across and down
+        calls = []
+        planner._rrt_connect = lambda *args: calls.append(args)
+        path = planner.plan(held.joints, goal, 0,
+                            via=transit_chains(world, held.joints, goal, domain.config))
+        assert path is not None and len(path) > 2 and not calls
+        assert not planner.checker.path_collides(path)
+        assert np.allclose(path[0], held.joints) and np.allclose(path[-1], goal)
     finally:
         domain.close()
