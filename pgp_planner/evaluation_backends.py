@@ -1,13 +1,16 @@
 """Where evaluation jobs run: a local process pool (default) or a Ray cluster.
 
 Both take a picklable function and its argument items and yield results in item order,
-so a run's results never depend on the backend or the worker count. Ray is imported
-only when asked for (it is an optional dependency).
+so a run's results never depend on the backend or the worker count. A consumer may stop
+early (tree collection stops at N trees): closing the iterator ends the pool or cancels
+the Ray tasks not yet read. Ray is imported only when asked for (it is an optional
+dependency).
 """
 
 from __future__ import annotations
 
 import multiprocessing
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -37,14 +40,24 @@ def run_ray(function: Callable[[Any], Any], items: Iterable[Any], address: str |
     if started:
         ray.init(address=address, num_cpus=None if address else num_cpus,
                  include_dashboard=False, log_to_driver=False)
+    pending: deque[Any] = deque()
     try:
-        remote = ray.remote(num_cpus=1)(function)
-        refs = [remote.remote(item) for item in items]
-        for ref in refs:
-            yield ray.get(ref)
+        remote = ray.remote(num_cpus=1)(_apply)
+        shipped = ray.put(function)  # once, not with every task
+        pending.extend(remote.remote(shipped, item) for item in items)
+        while pending:
+            yield ray.get(pending.popleft())
     finally:
+        for ref in pending:  # not read: the consumer stopped early or a task failed
+            ray.cancel(ref)
         if started:
             ray.shutdown()
+
+
+def _apply(function: Callable[[Any], Any], item: Any) -> Any:
+    """function(item) in a Ray task: Ray takes only plain functions as tasks, and this
+    one accepts any picklable callable (a functools.partial too)."""
+    return function(item)
 
 
 def run_jobs(function: Callable[[Any], Any], items: Iterable[Any], backend: str = "local",

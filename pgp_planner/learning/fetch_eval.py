@@ -1,4 +1,8 @@
-"""One CSV row per fetching evaluation run (method, scenario), merged across runs.
+"""Fetching evaluation: one episode per job, and one CSV row per run, merged across runs.
+
+An episode job (`FetchEvalJob`) carries everything its episode depends on, networks
+included, so `evaluate_fetch` can hand jobs to any `evaluation_backends` worker (a
+local process or a Ray node without the model files) and get the same rows.
 
 `evaluate_fetch` writes a JSON summary per run; its episodes are reduced here to the
 cells of the light-dark summary (`experiment.outcome_cells`), so both domains report the
@@ -9,12 +13,82 @@ simulations): a rerun replaces its row instead of adding a second one.
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from pgp_fetch import FetchConfig, FetchDomain
+from pgp_planner.fetch_episode import run_fetch_episode
 from pgp_planner.learning.experiment import outcome_cells, read_csv, write_csv
+from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide
+from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
+from pgp_planner.pomcpow.errors import NoFeasibleActionError
+from pgp_planner.pomcpow.options import POMCPOWOptions
 
 KEY = ("method", "scenario", "simulations")
+TIMING = ("planning_s", "planning_s_per_call")
+"""Episode fields that measure the machine, not the episode (they differ run to run)."""
+
+
+@dataclass(frozen=True)
+class FetchEvalJob:
+    """One evaluation episode; its row depends only on these fields (the episode is
+    seeded by its scene seed), never on which worker or backend runs it."""
+
+    seed: int
+    options: POMCPOWOptions
+    scenario: str
+    particles: int
+    config: FetchConfig
+    networks: tuple[ValueNetwork, PolicyNetwork] | None = None
+    """The method's value and policy networks (None: unguided); shipped with the job so
+    a worker needs no model files."""
+    goal_place_first: bool = True
+    """Guided: a held target's first proposal is a goal PLACE (GoalPlaceFirst)."""
+    threads: int = 1
+    """torch CPU threads in the worker."""
+
+
+def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
+    """The episode's row: outcome, steps, return, action tokens, timings and, guided,
+    the policy's proposals, fallbacks and rejections (an episode whose root had no
+    feasible action is a failure without steps)."""
+    import torch
+    torch.set_num_threads(job.threads)
+    guides: list[NetworkGuide] = []
+
+    def guidance(domain: FetchDomain) -> dict[str, object]:
+        guides.append(fetch_guide(domain, *job.networks))
+        proposal = GoalPlaceFirst(domain, guides[-1]) if job.goal_place_first else guides[-1]
+        return {"proposal": proposal, "evaluator": guides[-1]}
+
+    try:
+        episode = run_fetch_episode(job.seed, job.options, n_particles=job.particles,
+                                    scenario=job.scenario, config=job.config,
+                                    guidance=None if job.networks is None else guidance)
+    except NoFeasibleActionError:  # the sampler found no action at a root: a failure
+        return {"seed": job.seed, "success": False, "failed": True, "steps": None,
+                "no_feasible_action": True, **_guide_counts(guides)}
+    return {"seed": job.seed, "success": bool(episode.success),
+            "failed": bool(episode.failed), "belief_lost": bool(episode.belief_lost),
+            "steps": episode.steps, "return": float(sum(episode.rewards)),
+            "actions": [np.asarray(a, dtype=float).tolist() for a in episode.history.actions],
+            "planning_s": float(np.sum(episode.planning_times)),
+            "planning_s_per_call": float(np.mean(episode.planning_times)),
+            **_guide_counts(guides)}
+
+
+def _guide_counts(guides: list[NetworkGuide]) -> dict[str, object]:
+    """Proposal statistics of an episode's guides (none for unguided episodes)."""
+    if not guides:
+        return {}
+    return {"policy_proposals": sum(g.proposed for g in guides),
+            "fallbacks": sum(g.fallbacks for g in guides),
+            "rejections": dict(sum((g.realise.rejections for g in guides), Counter()))}
 
 
 def summary_row(result: dict[str, object]) -> dict[str, object]:

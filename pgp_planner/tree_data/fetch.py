@@ -9,7 +9,7 @@ defines them for light-dark; each episode depends only on its seed.
 
 from __future__ import annotations
 
-import multiprocessing
+from contextlib import closing
 from dataclasses import asdict
 from functools import partial
 from pathlib import Path
@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from pgp_fetch.config import FetchConfig
+from pgp_planner.evaluation_backends import run_jobs
 from pgp_planner.fetch_episode import run_fetch_episode
 from pgp_planner.pomcpow.domain import History
 from pgp_planner.pomcpow.options import POMCPOWOptions
@@ -46,8 +47,12 @@ def fetch_episode_trees(seed: int, options: POMCPOWOptions, n_particles: int,
 def collect_fetch_trees(out_dir: Path, num_trees: int, options: POMCPOWOptions, *,
                         seed: int = 0, n_particles: int = 20, workers: int = 1,
                         config: FetchConfig | None = None,
-                        scenario: str = "known_classes", progress: bool = False) -> Manifest:
-    """Write num_trees tree files and manifest.json into out_dir; return the manifest."""
+                        scenario: str = "known_classes", progress: bool = False,
+                        backend: str = "local", address: str | None = None) -> Manifest:
+    """Write num_trees tree files and manifest.json into out_dir; return the manifest.
+    Episodes run on backend (evaluation_backends: "local" over workers processes, "ray"
+    as tasks, on the cluster at address if given); trees are written here, in seed
+    order, so the files do not depend on where the episodes ran."""
     if num_trees <= 0:
         raise ValueError("num_trees must be positive")
     config = config or FetchConfig()
@@ -61,12 +66,8 @@ def collect_fetch_trees(out_dir: Path, num_trees: int, options: POMCPOWOptions, 
                   config=config, scenario=scenario)
     seeds = range(seed, seed + num_trees)
     bar = tqdm(total=num_trees, desc=f"trees ({scenario})", unit="tree", disable=not progress)
-    if workers <= 1:
-        episodes = map(run, seeds)
+    with closing(run_jobs(run, seeds, backend, workers, address)) as episodes:
         write_trees(episodes, out_dir, manifest, num_trees, bar)
-    else:
-        with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            write_trees(pool.imap(run, seeds), out_dir, manifest, num_trees, bar)
     bar.close()
     manifest.write(out_dir)
     return manifest
