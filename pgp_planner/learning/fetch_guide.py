@@ -1,19 +1,26 @@
 """The network guide on the fetching domain: proposed 8-D tokens become real FetchActions.
 
-A token [kind, x, y, z, nx, ny, nz, dyaw] is decoded against the simulation's particle:
-kind < 0.5 is PICK of the object whose top face lies nearest the proposed contact (the cup
-must fit that face at the proposed (x, y), as the random sampler requires); otherwise
-PLACE of the held object with its centre at (x, y), which must lie where the random
-sampler releases objects (the goal square or the shelf), on the surface below it, and the
-yaw change dyaw. The domain's samplers
-then add IK and a motion plan; any failed test returns None, so the guide falls back to
-the random sampler (and counts it).
+A token [kind, x, y, z, nx, ny, nz, dyaw] is decoded against the simulation's particle,
+projected onto what the random sampler could have drawn (the CVAE's continuous tokens
+rarely land exactly on a face the cup fits or a free release pose: 95% of them fell back
+to the random sampler when taken literally, docs/fetch_learning.md):
+- kind < 0.5: PICK of the object whose top face lies nearest the proposed contact, at the
+  point nearest the proposal where the cup fits that face (the proposal itself first,
+  then a grid over the face);
+- otherwise PLACE of the held object at the point of the sampler's regions (the goal
+  square, the shelf area) nearest the proposed (x, y), or the nearest of rings of points
+  around it where the released object is clear, on the surface below, with yaw change
+  dyaw.
+The domain's samplers then add IK and a motion plan for at most TokenProjection.motions
+candidates; when none has one the guide falls back to the random sampler (and counts
+it); the realiser counts why.
 """
 
 from __future__ import annotations
 
 import math
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,11 +29,12 @@ from pgp_fetch.config import FetchConfig
 from pgp_fetch.domain import FetchDomain
 from pgp_fetch.sampling import (
     contact_on_top,
+    goal_half_extent,
     in_place_regions,
     realise_pick,
     realise_place,
 )
-from pgp_fetch.types import FetchAction, FetchState
+from pgp_fetch.types import FetchAction, FetchState, ObjectPose
 from pgp_planner.learning.checkpoint import load_checkpoint
 from pgp_planner.learning.fetch_data import history_batch
 from pgp_planner.learning.guide import NetworkGuide
@@ -35,17 +43,36 @@ from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
 from pgp_planner.pomcpow.hooks import ActionProposal, RandomProposal
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import SearchTree
-from pgp_world.fixtures import support_height
+from pgp_world.fixtures import GOAL_CENTER, in_goal_square, support_height
+
+
+@dataclass(frozen=True)
+class TokenProjection:
+    """How far a token is moved onto a realisable action."""
+
+    face_grid: int = 7
+    """Points per side of the grid over the PICKed object's top face (within +-0.45 of
+    its size about the centre), tried nearest the proposal first."""
+    place_step: float = 0.02
+    """Spacing (m) of the rings of release centres around the projected PLACE ..."""
+    place_rings: int = 3
+    """... and how many rings (8 centres on ring k)."""
+    motions: int = 3
+    """Candidates that pass the cheap tests whose IK and motion are tried, at most."""
 
 
 class FetchTokenRealiser:
     """Callable token -> FetchAction | None for NetworkGuide.realise."""
 
-    def __init__(self, domain: FetchDomain) -> None:
+    def __init__(self, domain: FetchDomain, projection: TokenProjection | None = None
+                 ) -> None:
         self.domain = domain
+        self.projection = projection or TokenProjection()
         self.rejections: Counter[str] = Counter()
-        """Why tokens were rejected: wrong_kind, off_face, no_motion (pick), off_support,
-        no_place."""
+        """Why tokens were rejected: wrong_kind, off_face (no point of the face fits the
+        cup), no_motion (pick), no_clear_place, no_place (no motion)."""
+        self.projected: Counter[str] = Counter()
+        """Realised tokens that had to be moved: pick, place."""
 
     def __call__(self, token: np.ndarray, state: FetchState,
                  rng: FastRng) -> FetchAction | None:
@@ -59,38 +86,91 @@ class FetchTokenRealiser:
         return self._pick(token, state, seed) if pick else self._place(token, state, seed)
 
     def _pick(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
-        """PICK of the object nearest the proposed contact, at that contact."""
+        """PICK of the object nearest the proposed contact, at the point nearest it where
+        the cup fits the top face."""
         d = self.domain
         point = token[1:4]
         tops = [(i, o.position + np.array([0.0, 0.0, o.size[2] / 2]))
-                for i, o in enumerate(state.objects)]
+                for i, o in enumerate(state.objects) if i != state.held]
         index, top = min(tops, key=lambda item: float(np.linalg.norm(item[1] - point)))
-        contact = contact_on_top(d.world, index, point[:2], float(top[2]), d.config)
-        if contact is None:
-            self.rejections["off_face"] += 1
-            return None
-        action = realise_pick(d.world, d.planner, state, index, *contact, d.config, seed)
-        if action is None:
-            self.rejections["no_motion"] += 1
-        return action
+        tries = 0
+        for k, xy in enumerate(self._face_points(state.objects[index], point[:2])):
+            contact = contact_on_top(d.world, index, xy, float(top[2]), d.config)
+            if contact is None:
+                continue
+            action = realise_pick(d.world, d.planner, state, index, *contact, d.config, seed)
+            if action is not None:
+                self.projected["pick"] += k > 0
+                return action
+            tries += 1
+            if tries >= self.projection.motions:
+                self.rejections["no_motion"] += 1
+                return None
+        self.rejections["off_face" if tries == 0 else "no_motion"] += 1
+        return None
+
+    def _face_points(self, pose: ObjectPose, xy: np.ndarray) -> list[np.ndarray]:
+        """The proposed xy, then a grid over the object's top face, nearest xy first."""
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        axis = np.linspace(-0.45, 0.45, self.projection.face_grid)
+        local = np.array([(fx * pose.size[0], fy * pose.size[1]) for fx in axis for fy in axis])
+        grid = pose.position[:2] + local @ np.array([[c, s], [-s, c]])
+        order = np.argsort(np.linalg.norm(grid - xy, axis=1), kind="stable")
+        return [np.asarray(xy, dtype=float), *grid[order]]
 
     def _place(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
-        """PLACE of the held object at the proposed (x, y) on the surface below it, if
-        (x, y) lies in a region the PLACE sampler draws from (the goal square, the
-        cabinet's shelf): the CVAE, trained on both, also proposes between them, where
-        the object would fall to the floor."""
+        """PLACE of the held object at the point of the sampler's regions nearest the
+        proposed (x, y) (the CVAE, trained on both regions, also proposes between them,
+        where the object would fall to the floor), or the nearest clear centre around
+        it, on the surface below."""
         d = self.domain
-        x, y = float(token[1]), float(token[2])
-        if not in_place_regions(x, y, d.config):
-            self.rejections["off_support"] += 1
-            return None
         height = float(state.objects[state.held].size[2])
-        position = place_position(x, y, height, d.config)
         dyaw = math.remainder(float(token[7]), 2 * math.pi)
-        action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
-        if action is None:
-            self.rejections["no_place"] += 1
-        return action
+        centre = nearest_place_point(float(token[1]), float(token[2]), d.config)
+        tries, clear = 0, 0
+        for k, xy in enumerate(self._place_points(centre)):
+            position = place_position(float(xy[0]), float(xy[1]), height, d.config)
+            if d.release_pose(state, position, dyaw) is None:
+                continue
+            clear += 1
+            action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
+            if action is not None:
+                moved = k > 0 or not np.allclose(centre, token[1:3])
+                self.projected["place"] += moved
+                return action
+            tries += 1
+            if tries >= self.projection.motions:
+                break
+        self.rejections["no_place" if clear else "no_clear_place"] += 1
+        return None
+
+    def _place_points(self, centre: np.ndarray) -> list[np.ndarray]:
+        """centre, then rings of centres around it in the same region, nearest first."""
+        config, step = self.domain.config, self.projection.place_step
+        in_goal = in_goal_square(centre, goal_half_extent(config))
+        points = [centre]
+        for k in range(1, self.projection.place_rings + 1):
+            for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1),
+                           (-1, -1)):
+                xy = centre + k * step * np.array([dx, dy])
+                if in_place_regions(*xy, config) and \
+                        in_goal_square(xy, goal_half_extent(config)) == in_goal:
+                    points.append(xy)
+        return points
+
+
+def nearest_place_point(x: float, y: float, config: FetchConfig) -> np.ndarray:
+    """The point of the PLACE sampler's regions (goal square, shelf area) nearest (x, y)."""
+    best = None
+    for centre, half in ((GOAL_CENTER, goal_half_extent(config)),
+                         (config.place_cabinet_center, config.place_cabinet_half_extent)):
+        inside = np.asarray(half) - 1e-9  # on the border, in_place_regions' side of it
+        low, high = np.subtract(centre, inside), np.add(centre, inside)
+        point = np.clip([x, y], low, high)
+        if best is None or np.linalg.norm(point - [x, y]) < np.linalg.norm(best - [x, y]):
+            best = point
+    assert best is not None
+    return best
 
 
 class GoalPlaceFirst:

@@ -162,12 +162,18 @@ def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -
     action = FetchTokenRealiser(domain)(token, start, FastRng(0))
     assert action is not None and action.kind == PICK and action.object_index == 1
     assert np.allclose(action.contact_point[:2], top[:2], atol=1e-6)
+    assert not FetchTokenRealiser(domain).projected
+    # A contact beside every object is moved onto the nearest object's top face.
     realiser = FetchTokenRealiser(domain)
-    off_object = np.array([0.0, 0.3, 0.4, 0.9, 0.0, 0.0, 1.0, 0.0])
-    assert realiser(off_object, start, FastRng(0)) is None
+    beside = top + np.array([-0.06, 0.0, 0.0])
+    projected = realiser(np.array([0.0, *beside, 0.0, 0.0, 1.0, 0.0]), start, FastRng(0))
+    assert projected is not None and projected.object_index == 1
+    assert np.linalg.norm(projected.contact_point[:2] - occluder.position[:2]) < \
+        np.linalg.norm(occluder.size[:2])
+    assert realiser.projected == {"pick": 1}
     place_while_free = np.array([1.0, 0.5, 0.0, 0.65, 0.0, 0.0, 0.0, 0.0])
     assert realiser(place_while_free, start, FastRng(0)) is None
-    assert realiser.rejections == {"off_face": 1, "wrong_kind": 1}
+    assert realiser.rejections == {"wrong_kind": 1}
 
 
 def test_fetch_planner_loads_the_folder_once_and_plans_with_it(
@@ -262,10 +268,13 @@ def test_a_held_target_is_first_proposed_for_the_goal(domain: FetchDomain) -> No
     assert Inner.calls == 2
 
 
-def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchDomain) -> None:
+def test_place_tokens_between_the_goal_and_the_shelf_move_into_a_region(
+        domain: FetchDomain) -> None:
     """A CVAE trained on PLACEs at the goal and on the shelf can propose between the two,
-    where the released object falls to the floor: such a token is rejected (the guide
-    then asks the random sampler), one in the goal square is realised."""
+    where the released object would fall to the floor: such a token is moved to the
+    nearest point of the PLACE sampler's regions (or a clear one around it); one in the
+    goal square is realised where it is."""
+    from pgp_fetch.sampling import in_place_regions
     from pgp_fetch.scene import state_from_world
     from pgp_planner.learning.fetch_guide import FetchTokenRealiser
     from pgp_planner.pomcpow.rng import FastRng
@@ -281,8 +290,10 @@ def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchD
     held, _, _, _ = domain.step(start, pick, FastRng(0))
     realiser = FetchTokenRealiser(domain)
     between = np.array([1.0, 0.33, -0.14, 0.6, 0.0, 0.0, 0.0, 0.0])
-    assert realiser(between, held, FastRng(0)) is None
-    assert realiser.rejections == {"off_support": 1}
+    moved = realiser(between, held, FastRng(0))
+    assert moved is not None and moved.kind == "PLACE"
+    assert in_place_regions(*moved.place_position[:2], domain.config)
+    assert realiser.projected == {"place": 1} and not realiser.rejections
     goal = np.array([1.0, *GOAL_CENTER, 0.5, 0.0, 0.0, 0.0, 0.0])
     action = realiser(goal, held, FastRng(0))
     assert action is not None and action.kind == "PLACE"
