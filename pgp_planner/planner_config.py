@@ -37,6 +37,11 @@ class PlannerConfig:
     """Share of a guided search's action proposals drawn from the domain's random sampler
     instead of the policy network (NetworkGuide.prior_fraction)."""
 
+    project_tokens: bool = True
+    """Guided searches: policy tokens are moved onto the nearest realisable PICK / PLACE
+    (fetch_guide.TokenProjection); False takes them literally and falls back to the
+    random sampler where they miss."""
+
     goal_place_first: bool = True
     """Guided searches: the first action proposed at a belief node where the cup holds a
     target is a PLACE in the goal region (fetch_guide.GoalPlaceFirst); the unguided

@@ -14,7 +14,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from pgp_fetch import FetchConfig, FetchDomain, describe
-from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, load_fetch_networks
+from pgp_planner.learning.fetch_guide import (
+    GoalPlaceFirst,
+    TokenProjection,
+    fetch_guide,
+    load_fetch_networks,
+)
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.plan_request import (
     HistoryTooLongError,
@@ -75,8 +80,9 @@ class FetchPlanner:
             except (OSError, ValueError, KeyError, RuntimeError) as error:
                 raise ModelUnavailableError(
                     f"cannot load the {method!r} networks from {folder}: {error}") from error
-            self.guides[method] = fetch_guide(self.domain, value, policy,
-                                              self.config.prior_fraction)
+            self.guides[method] = fetch_guide(
+                self.domain, value, policy, self.config.prior_fraction,
+                TokenProjection(enabled=self.config.project_tokens))
         return self.guides[method]
 
     def guided_depth(self, guide: NetworkGuide, method: str, history_steps: int,

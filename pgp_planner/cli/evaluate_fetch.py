@@ -56,6 +56,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--goal-place-first", action=argparse.BooleanOptionalAction,
                         default=True, help="guided methods: a held target's first proposal "
                         "is a goal PLACE, as in the planner service (GoalPlaceFirst)")
+    parser.add_argument("--project-tokens", action=argparse.BooleanOptionalAction,
+                        default=True, help="guided methods: move policy tokens onto the "
+                        "nearest realisable action (fetch_guide.TokenProjection)")
     parser.add_argument("--workers", type=int, default=1,
                         help="worker processes (local) or CPUs of a local Ray instance")
     parser.add_argument("--backend", choices=BACKENDS, default="local")
@@ -69,7 +72,7 @@ def main(argv: list[str] | None = None) -> None:
                                     scenario=args.scenario, method=args.method)
     networks = None if args.method == "unguided" else load_fetch_networks(args.model)
     jobs = [FetchEvalJob(seed, options, args.scenario, args.particles, config, networks,
-                         args.goal_place_first, args.threads)
+                         args.goal_place_first, args.threads, args.project_tokens)
             for seed in range(args.seed, args.seed + args.episodes)]
     rows = list(tqdm(run_jobs(run_fetch_eval_episode, jobs, args.backend, args.workers,
                               args.address), total=len(jobs), unit="episode"))
@@ -83,6 +86,7 @@ def main(argv: list[str] | None = None) -> None:
         "simulations": args.simulations, "particles": args.particles,
         "exploration": options.exploration,
         "goal_place_first": bool(args.goal_place_first and networks is not None),
+        "project_tokens": bool(args.project_tokens and networks is not None),
         "backend": args.backend, "workers": args.workers,
         "success_rate": asdict(wilson_interval(len(successes), len(rows))),
         "steps_of_successes": (asdict(mean_interval([r["steps"] for r in successes]))

@@ -23,7 +23,7 @@ import numpy as np
 from pgp_fetch import FetchConfig, FetchDomain
 from pgp_planner.fetch_episode import run_fetch_episode
 from pgp_planner.learning.experiment import outcome_cells, read_csv, write_csv
-from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide
+from pgp_planner.learning.fetch_guide import GoalPlaceFirst, TokenProjection, fetch_guide
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.pomcpow.errors import NoFeasibleActionError
@@ -51,6 +51,8 @@ class FetchEvalJob:
     """Guided: a held target's first proposal is a goal PLACE (GoalPlaceFirst)."""
     threads: int = 1
     """torch CPU threads in the worker."""
+    project_tokens: bool = True
+    """Guided: policy tokens moved onto realisable actions (fetch_guide.TokenProjection)."""
 
 
 def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
@@ -62,7 +64,8 @@ def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
     guides: list[NetworkGuide] = []
 
     def guidance(domain: FetchDomain) -> dict[str, object]:
-        guides.append(fetch_guide(domain, *job.networks))
+        guides.append(fetch_guide(domain, *job.networks,
+                                  projection=TokenProjection(enabled=job.project_tokens)))
         proposal = GoalPlaceFirst(domain, guides[-1]) if job.goal_place_first else guides[-1]
         return {"proposal": proposal, "evaluator": guides[-1]}
 

@@ -59,6 +59,9 @@ class TokenProjection:
     """... and how many rings (8 centres on ring k)."""
     motions: int = 3
     """Candidates that pass the cheap tests whose IK and motion are tried, at most."""
+    enabled: bool = True
+    """False: tokens are taken literally (the proposal itself, nothing moved), the first
+    round's behaviour, kept for comparison."""
 
 
 class FetchTokenRealiser:
@@ -111,6 +114,8 @@ class FetchTokenRealiser:
 
     def _face_points(self, pose: ObjectPose, xy: np.ndarray) -> list[np.ndarray]:
         """The proposed xy, then a grid over the object's top face, nearest xy first."""
+        if not self.projection.enabled:
+            return [np.asarray(xy, dtype=float)]
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         axis = np.linspace(-0.45, 0.45, self.projection.face_grid)
         local = np.array([(fx * pose.size[0], fy * pose.size[1]) for fx in axis for fy in axis])
@@ -127,6 +132,9 @@ class FetchTokenRealiser:
         height = float(state.objects[state.held].size[2])
         dyaw = math.remainder(float(token[7]), 2 * math.pi)
         centre = nearest_place_point(float(token[1]), float(token[2]), d.config)
+        if not self.projection.enabled and not np.allclose(centre, token[1:3]):
+            self.rejections["off_support"] += 1
+            return None
         tries, clear = 0, 0
         for k, xy in enumerate(self._place_points(centre)):
             position = place_position(float(xy[0]), float(xy[1]), height, d.config)
@@ -147,6 +155,8 @@ class FetchTokenRealiser:
     def _place_points(self, centre: np.ndarray) -> list[np.ndarray]:
         """centre, then rings of centres around it in the same region, nearest first."""
         config, step = self.domain.config, self.projection.place_step
+        if not self.projection.enabled:
+            return [centre]
         in_goal = in_goal_square(centre, goal_half_extent(config))
         points = [centre]
         for k in range(1, self.projection.place_rings + 1):
@@ -210,9 +220,12 @@ def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:
 
 
 def fetch_guide(domain: FetchDomain, value: ValueNetwork, policy: PolicyNetwork | None,
-                prior_fraction: float = 0.0) -> NetworkGuide:
+                prior_fraction: float = 0.0, projection: TokenProjection | None = None
+                ) -> NetworkGuide:
     """V~ at new leaves and the CVAE as the proposal (mixed with the domain's random
-    sampler at prior_fraction), realised in domain's world."""
+    sampler at prior_fraction), realised in domain's world (tokens projected as
+    projection says, default TokenProjection())."""
     return NetworkGuide(value, policy, random_proposal=RandomProposal(domain),
-                        batcher=history_batch, realise=FetchTokenRealiser(domain),
+                        batcher=history_batch,
+                        realise=FetchTokenRealiser(domain, projection),
                         prior_fraction=prior_fraction)

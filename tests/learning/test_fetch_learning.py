@@ -148,7 +148,7 @@ def test_batched_and_single_leaf_values_agree_on_fetch_histories(
 
 def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -> None:
     from pgp_fetch.scene import state_from_world
-    from pgp_planner.learning.fetch_guide import FetchTokenRealiser
+    from pgp_planner.learning.fetch_guide import FetchTokenRealiser, TokenProjection
     from pgp_planner.pomcpow.rng import FastRng
     from pgp_world import World
 
@@ -171,6 +171,9 @@ def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -
     assert np.linalg.norm(projected.contact_point[:2] - occluder.position[:2]) < \
         np.linalg.norm(occluder.size[:2])
     assert realiser.projected == {"pick": 1}
+    literal = FetchTokenRealiser(domain, TokenProjection(enabled=False))
+    assert literal(np.array([0.0, *beside, 0.0, 0.0, 1.0, 0.0]), start, FastRng(0)) is None
+    assert literal.rejections == {"off_face": 1}
     place_while_free = np.array([1.0, 0.5, 0.0, 0.65, 0.0, 0.0, 0.0, 0.0])
     assert realiser(place_while_free, start, FastRng(0)) is None
     assert realiser.rejections == {"wrong_kind": 1}
