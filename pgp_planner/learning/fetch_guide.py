@@ -7,10 +7,9 @@ to the random sampler when taken literally, docs/fetch_learning.md):
 - kind < 0.5: PICK of the object whose top face lies nearest the proposed contact, at the
   point nearest the proposal where the cup fits that face (the proposal itself first,
   then a grid over the face);
-- otherwise PLACE of the held object at the point of the sampler's regions (the goal
-  square, the shelf area) nearest the proposed (x, y), or the nearest of rings of points
-  around it where the released object is clear, on the surface below, with yaw change
-  dyaw.
+- otherwise PLACE of the held object at the proposed (x, y), or the nearest of rings of
+  points around it where the released object is clear, on the surface below, with yaw
+  change dyaw, if (x, y) lies in the sampler's regions (the goal square, the shelf area).
 The domain's samplers then add IK and a motion plan for at most TokenProjection.motions
 candidates; when none has one the guide falls back to the random sampler (and counts
 it); the realiser counts why.
@@ -43,7 +42,7 @@ from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
 from pgp_planner.pomcpow.hooks import ActionProposal, RandomProposal
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import SearchTree
-from pgp_world.fixtures import GOAL_CENTER, in_goal_square, support_height
+from pgp_world.fixtures import in_goal_square, support_height
 
 
 @dataclass(frozen=True)
@@ -124,15 +123,18 @@ class FetchTokenRealiser:
         return [np.asarray(xy, dtype=float), *grid[order]]
 
     def _place(self, token: np.ndarray, state: FetchState, seed: int) -> FetchAction | None:
-        """PLACE of the held object at the point of the sampler's regions nearest the
-        proposed (x, y) (the CVAE, trained on both regions, also proposes between them,
-        where the object would fall to the floor), or the nearest clear centre around
-        it, on the surface below."""
+        """PLACE of the held object at the proposed (x, y), or the nearest clear centre
+        around it, on the surface below, if (x, y) lies in the sampler's regions. One
+        between them (the CVAE, trained on both, also proposes beside the goal table,
+        where the object would fall) is rejected, not moved to the nearest border:
+        projected there, every such PLACE landed on one spot at the shelf's front edge,
+        and on validation demo seeds 103 and 106 the robot picked and placed one object
+        there until the horizon."""
         d = self.domain
         height = float(state.objects[state.held].size[2])
         dyaw = math.remainder(float(token[7]), 2 * math.pi)
-        centre = nearest_place_point(float(token[1]), float(token[2]), d.config)
-        if not self.projection.enabled and not np.allclose(centre, token[1:3]):
+        centre = np.array(token[1:3], dtype=float)
+        if not in_place_regions(*centre, d.config):
             self.rejections["off_support"] += 1
             return None
         tries, clear = 0, 0
@@ -143,8 +145,7 @@ class FetchTokenRealiser:
             clear += 1
             action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
             if action is not None:
-                moved = k > 0 or not np.allclose(centre, token[1:3])
-                self.projected["place"] += moved
+                self.projected["place"] += k > 0
                 return action
             tries += 1
             if tries >= self.projection.motions:
@@ -167,20 +168,6 @@ class FetchTokenRealiser:
                         in_goal_square(xy, goal_half_extent(config)) == in_goal:
                     points.append(xy)
         return points
-
-
-def nearest_place_point(x: float, y: float, config: FetchConfig) -> np.ndarray:
-    """The point of the PLACE sampler's regions (goal square, shelf area) nearest (x, y)."""
-    best = None
-    for centre, half in ((GOAL_CENTER, goal_half_extent(config)),
-                         (config.place_cabinet_center, config.place_cabinet_half_extent)):
-        inside = np.asarray(half) - 1e-9  # on the border, in_place_regions' side of it
-        low, high = np.subtract(centre, inside), np.add(centre, inside)
-        point = np.clip([x, y], low, high)
-        if best is None or np.linalg.norm(point - [x, y]) < np.linalg.norm(best - [x, y]):
-            best = point
-    assert best is not None
-    return best
 
 
 class GoalPlaceFirst:

@@ -271,12 +271,12 @@ def test_a_held_target_is_first_proposed_for_the_goal(domain: FetchDomain) -> No
     assert Inner.calls == 2
 
 
-def test_place_tokens_between_the_goal_and_the_shelf_move_into_a_region(
-        domain: FetchDomain) -> None:
+def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchDomain) -> None:
     """A CVAE trained on PLACEs at the goal and on the shelf can propose between the two,
-    where the released object would fall to the floor: such a token is moved to the
-    nearest point of the PLACE sampler's regions (or a clear one around it); one in the
-    goal square is realised where it is."""
+    where the released object would fall to the floor: such a token is rejected (the guide
+    then asks the random sampler), not moved to the nearest border; one in the goal
+    square is realised where it is, one on the shelf that touches a box at the nearest
+    clear centre around it."""
     from pgp_fetch.sampling import in_place_regions
     from pgp_fetch.scene import state_from_world
     from pgp_planner.learning.fetch_guide import FetchTokenRealiser
@@ -293,10 +293,15 @@ def test_place_tokens_between_the_goal_and_the_shelf_move_into_a_region(
     held, _, _, _ = domain.step(start, pick, FastRng(0))
     realiser = FetchTokenRealiser(domain)
     between = np.array([1.0, 0.33, -0.14, 0.6, 0.0, 0.0, 0.0, 0.0])
-    moved = realiser(between, held, FastRng(0))
+    assert realiser(between, held, FastRng(0)) is None
+    assert realiser.rejections == {"off_support": 1}
+    on_box = held.objects[2].position
+    moved = realiser(np.array([1.0, on_box[0], on_box[1], 0.6, 0.0, 0.0, 0.0, 0.0]), held,
+                     FastRng(0))
     assert moved is not None and moved.kind == "PLACE"
     assert in_place_regions(*moved.place_position[:2], domain.config)
-    assert realiser.projected == {"place": 1} and not realiser.rejections
+    assert np.linalg.norm(moved.place_position[:2] - on_box[:2]) > 0.01
+    assert realiser.projected == {"place": 1}
     goal = np.array([1.0, *GOAL_CENTER, 0.5, 0.0, 0.0, 0.0, 0.0])
     action = realiser(goal, held, FastRng(0))
     assert action is not None and action.kind == "PLACE"
