@@ -7,8 +7,13 @@ batch and cached, because the node's first action proposal comes when it is reac
 Proposals are then decoded from the cache in small blocks.
 
 A causal network of vector tokens (light-dark models trained with causal attention) is
-read incrementally: a PrefixCache per network holds every tree node's keys and values, so
-a node costs its two new tokens, not its whole history (learning/incremental.py).
+read incrementally: a PrefixCache holds every tree node's keys and values, so a node
+costs its two new tokens, not its whole history (learning/incremental.py). When the value
+and policy encoders have the same shape they share one cache and one pass encodes a
+wave's leaves for both, and the first block of proposals of every leaf is decoded in the
+same evaluation, so a wave costs one encoder pass and one decoder call; together with the
+search's rule that a simulation waits at an unscored leaf of its wave, a 100-simulation
+call makes about 14 passes instead of about 50 (docs/learning.md, "Fast guided search").
 
 The domain enters through two callables: `batcher` turns histories into a TokenBatch
 (light-dark vectors by default, fetching images via fetch_data.history_batch) and
@@ -24,7 +29,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import torch
 
-from pgp_planner.learning.incremental import Extension, PrefixCache
+from pgp_planner.learning.incremental import Extension, PrefixCache, same_shape
 from pgp_planner.learning.models import HistoryEncoder, PolicyNetwork, ValueNetwork
 from pgp_planner.learning.tokens import TokenBatch, collate, interleave
 from pgp_planner.pomcpow.domain import Action, History, State
@@ -86,10 +91,8 @@ class NetworkGuide:
         self._tree: SearchTree | None = None
         self._conditions: dict[int, torch.Tensor] = {}
         self._pending: dict[int, list[tuple[float, ...]]] = {}
-        incremental = batcher is vector_batch
-        self._value_cache = _cache_for(value.encoder) if incremental else None
-        self._policy_cache = (_cache_for(policy.history)
-                              if incremental and policy is not None else None)
+        self._value_cache, self._policy_cache, self._policy_index = _caches_for(
+            value, policy, incremental=batcher is vector_batch)
 
     # ----- values -----
     def values(self, histories: Sequence[History]) -> np.ndarray:
@@ -110,6 +113,13 @@ class NetworkGuide:
             with torch.no_grad():
                 scores = self.value.head(self._value_cache.summaries(nodes)).squeeze(-1)
             self.forward_calls += 1
+            if self._policy_cache is not None:
+                # the first proposals of the whole wave in one decoder call (and, with
+                # encoders of different shapes, one policy pass), not one per node later
+                if self._policy_cache is not self._value_cache:
+                    _encode_nodes(self._policy_cache, tree, nodes)
+                self._decode(nodes, self._policy_cache.summaries(nodes, self._policy_index),
+                             rng)
             return LeafEvaluation(scores.double().numpy() * self.scale + self.offset)
         histories = [tree.history(leaf.belief_node) for leaf in leaves]
         values = self.values(histories)
@@ -130,14 +140,7 @@ class NetworkGuide:
         self._use(tree)
         pending = self._pending.setdefault(belief_node, [])
         if not pending:
-            nodes, conditions = self._conditions_for(tree, belief_node)
-            generator = torch.Generator().manual_seed(int(rng.random() * 2**62))
-            with torch.no_grad():
-                actions = self.policy.sample(conditions, self.block, generator)
-            for node, block in zip(nodes, actions.double().tolist(), strict=True):
-                queue = self._pending.setdefault(node, [])
-                if not queue:
-                    queue.extend(map(tuple, block))
+            self._decode(*self._conditions_for(tree, belief_node), rng)
         token = pending.pop()
         self.proposed += 1
         if self.realise is None:
@@ -162,7 +165,18 @@ class NetworkGuide:
         if not cache.encoded(belief_node):
             nodes = [n for n in range(tree.num_belief) if not cache.encoded(n)]
             _encode_nodes(cache, tree, nodes)
-        return nodes, cache.summaries(nodes)
+        return nodes, cache.summaries(nodes, self._policy_index)
+
+    def _decode(self, nodes: Sequence[int], conditions: torch.Tensor, rng: FastRng) -> None:
+        """Decode a block of proposals for each node from its condition (one decoder call,
+        seeded from the search's stream) into the queues of nodes that have none left."""
+        generator = torch.Generator().manual_seed(int(rng.random() * 2**62))
+        with torch.no_grad():
+            actions = self.policy.sample(conditions, self.block, generator)
+        for node, block in zip(nodes, actions.double().tolist(), strict=True):
+            queue = self._pending.setdefault(node, [])
+            if not queue:
+                queue.extend(map(tuple, block))
 
     def _encode_missing(self, tree: SearchTree) -> None:
         """Encode every node without a condition in one batch: the root, and the leaves
@@ -186,12 +200,22 @@ class NetworkGuide:
                     cache.reset()
 
 
-def _cache_for(encoder: HistoryEncoder) -> PrefixCache | None:
-    """A PrefixCache when the encoder can be read incrementally, else None."""
-    config = encoder.config
-    if config.causal and config.observation_encoder == "vector":
-        return PrefixCache(encoder)
-    return None
+def _caches_for(value: ValueNetwork, policy: PolicyNetwork | None, incremental: bool
+                ) -> tuple[PrefixCache | None, PrefixCache | None, int]:
+    """(value cache, policy cache, the policy encoder's index in its cache) for encoders
+    that can be read incrementally (None otherwise). Encoders of the same shape share one
+    cache, so a pass encodes a node for both networks at the cost of one."""
+    def readable(encoder: HistoryEncoder) -> bool:
+        config = encoder.config
+        return incremental and config.causal and config.observation_encoder == "vector"
+
+    value_cache = PrefixCache(value.encoder) if readable(value.encoder) else None
+    if policy is None or not readable(policy.history):
+        return value_cache, None, 0
+    if value_cache is not None and same_shape(value.encoder.config, policy.history.config):
+        shared = PrefixCache([value.encoder, policy.history])
+        return shared, shared, 1
+    return value_cache, PrefixCache(policy.history), 0
 
 
 def _encode_nodes(cache: PrefixCache, tree: SearchTree, nodes: Sequence[int]) -> None:

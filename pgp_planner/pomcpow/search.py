@@ -3,7 +3,12 @@
 Each simulation descends iteratively, recording its path, then backs up. Visits are
 counted on the way down with a provisional ("virtual") return, so wave_size simulations
 can descend before their new leaves are scored in one LeafEvaluator call; with
-wave_size = 1 this is exactly sequential POMCPOW.
+wave_size = 1 this is exactly sequential POMCPOW. A simulation that reaches a leaf of the
+wave in flight (not scored yet) waits there and goes on in the next wave, after the
+leaf's evaluation, as one of that wave's wave_size simulations: sequential search never
+descends below an unscored leaf either, and a guide computes a node's policy condition in
+the pass that scores it, so waiting saves a network pass per such descent
+(docs/learning.md, "Fast guided search").
 """
 
 from __future__ import annotations
@@ -84,10 +89,12 @@ class _Pending:
     """A descended simulation whose return is not yet known."""
 
     path: list[tuple[int, int, int, float]]  # (h, ha, hao, r) per edge
-    leaf: Leaf | None
+    leaf: Leaf | None = None
     success: bool = False
     value: float = 0.0
     rollout: Rollout | None = None
+    waiting: tuple[State, int, int] | None = None
+    """(state, belief node, depth) where it waits for an unscored leaf of its wave."""
 
 
 class POMCPOW:
@@ -102,6 +109,8 @@ class POMCPOW:
         self.evaluator = evaluator or RolloutEvaluator(domain, self.options.discount)
         self._roots: list[State] = []
         self._root_cumulative: list[float] = []
+        self._unscored: set[int] = set()
+        """Leaves of the wave in flight; a simulation reaching one waits (see above)."""
 
     def search(self, belief: ParticleBelief, history: History | None = None, *,
                seed: int | None = None, max_depth: int | None = None,
@@ -133,6 +142,8 @@ class POMCPOW:
         tree = SearchTree(history)
         records: list[SimulationRecord] | None = [] if record else None
         done, next_check, stop_reason = 0, 0, "budget"
+        carried: list[_Pending] = []  # waiting simulations, resumed in the next wave
+        self._unscored = set()
 
         def must_stop() -> bool:
             return (should_stop is not None and should_stop()) or (
@@ -150,12 +161,16 @@ class POMCPOW:
                         stop_reason = "deadline"
                     if stop_reason != "budget":
                         break
-                wave: list[_Pending] = []
+                wave, carried = carried, []
                 try:
-                    for _ in range(min(opts.wave_size, budget - done)):
-                        wave.append(self._descend(tree, roots[rng.cumulative_index(cumulative)],
-                                                  depth_limit, rng, record))
-                    self._evaluate(tree, wave, rng)
+                    self._unscored.clear()
+                    for pending in wave:
+                        self._walk(tree, pending, *pending.waiting, depth_limit, rng, record)
+                    for _ in range(min(opts.wave_size, budget - done - len(wave))):
+                        wave.append(pending := _Pending([]))
+                        self._walk(tree, pending, roots[rng.cumulative_index(cumulative)],
+                                   ROOT, 0, depth_limit, rng, record)
+                    self._evaluate(tree, [p for p in wave if p.waiting is None], rng)
                 except SimulationInterrupted:
                     for pending in wave:
                         self._take_back(tree, pending.path)
@@ -163,10 +178,15 @@ class POMCPOW:
                                    else "deadline")
                     break
                 for pending in wave:
+                    if pending.waiting is not None:
+                        carried.append(pending)
+                        continue
                     self._backup(tree, pending)
                     if records is not None:
                         records.append(_record(pending))
-                done += len(wave)
+                    done += 1
+        for pending in carried:  # stopped between waves
+            self._take_back(tree, pending.path)
         if done == 0:
             raise SearchStoppedError(stop_reason)
         return self._result(tree, done, time.monotonic() - start, stop_reason, records)
@@ -182,24 +202,20 @@ class POMCPOW:
                 f"no non-terminal particle with positive weight among {len(states)}")
         return [s for s, _ in live], [w for _, w in live]
 
-    def _descend(self, tree: SearchTree, state: State, depth_limit: int, rng: FastRng,
-                 record: bool) -> _Pending:
-        """Walk down from the root until a new observation node, a terminal state, the
-        depth limit or a node with no feasible action; an interrupted walk leaves no trace."""
-        path: list[tuple[int, int, int, float]] = []
-        try:
-            return self._walk(tree, state, depth_limit, rng, record, path)
-        except SimulationInterrupted:
-            self._take_back(tree, path)
-            raise
-
-    def _walk(self, tree: SearchTree, state: State, depth_limit: int, rng: FastRng,
-              record: bool, path: list[tuple[int, int, int, float]]) -> _Pending:
-        """The descent itself; appends each completed edge to path."""
+    def _walk(self, tree: SearchTree, pending: _Pending, state: State, h: int, depth: int,
+              depth_limit: int, rng: FastRng, record: bool) -> None:
+        """Walk down from (state, h, depth) until a new observation node, a terminal state,
+        the depth limit, a node with no feasible action or an unscored leaf of the wave
+        (then pending waits there); appends each completed edge to pending.path, and an
+        interrupted walk's edges are taken back by the caller."""
         domain, opts = self.domain, self.options
         k_o, alpha_o, loss = opts.k_observation, opts.alpha_observation, opts.virtual_loss
-        h, depth = ROOT, 0
+        path, unscored = pending.path, self._unscored
+        pending.waiting = None
         while depth < depth_limit:
+            if h in unscored:
+                pending.waiting = (state, h, depth)
+                return
             ha = self._select_action(tree, h, state, rng)
             if ha < 0:
                 break
@@ -229,12 +245,13 @@ class POMCPOW:
                 terminal = domain.is_terminal(next_state)
             path.append((h, ha, hao, reward))
             if terminal:
-                return _Pending(path, None, success=domain.is_success(next_state))
+                pending.success = domain.is_success(next_state)
+                return
             if new:
-                return _Pending(path, Leaf(hao, ha, next_state, depth_limit - depth - 1,
-                                           record))
+                pending.leaf = Leaf(hao, ha, next_state, depth_limit - depth - 1, record)
+                unscored.add(hao)
+                return
             state, h, depth = next_state, hao, depth + 1
-        return _Pending(path, None)
 
     def _select_action(self, tree: SearchTree, h: int, state: State, rng: FastRng) -> int:
         """ACTIONPROGWIDEN then UCB1; -1 when h has no action and none can be proposed."""

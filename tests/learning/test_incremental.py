@@ -3,10 +3,14 @@ node's whole history; the guide's policy conditions and values come out the same
 
 from __future__ import annotations
 
+from dataclasses import replace
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
 
+from pgp_planner.learning.episodes import load_networks
 from pgp_planner.learning.guide import NetworkGuide, vector_batch
 from pgp_planner.learning.incremental import Extension, PrefixCache
 from pgp_planner.learning.models import (
@@ -20,6 +24,7 @@ from pgp_planner.learning.models import (
 from pgp_planner.learning.tokens import collate
 from pgp_planner.pomcpow import History
 from pgp_planner.pomcpow.hooks import Leaf
+from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import SearchTree
 from tests.learning.helpers import single_threaded
 
@@ -64,31 +69,60 @@ def test_a_bidirectional_encoder_is_not_read_incrementally() -> None:
         PrefixCache(encoder)
 
 
-def test_the_guide_reads_a_tree_incrementally_as_whole_histories() -> None:
-    torch.manual_seed(0)
-    config = HistoryEncoderConfig(width=16, feedforward=32)
-    value = ValueNetwork(ValueConfig(encoder=config, output_scale=2.0)).eval()
-    policy = PolicyNetwork(PolicyConfig(encoder=config, latent=4, hidden=8)).eval()
-    guide = NetworkGuide(value, policy)
-    rng = np.random.default_rng(0)
+def _random_tree(rng: np.random.Generator, size: int) -> tuple[SearchTree, list[int]]:
+    """A tree of size random nodes below a two-step executed prefix, and its node ids."""
     tree = SearchTree(History([(0.5, 4.0), (1.0, 3.5)], [(0.5, -0.5)]))
     nodes = [0]
-    for _ in range(12):  # a random tree, encoded in waves of 4 leaves
+    for _ in range(size):
         parent = nodes[rng.integers(len(nodes))]
         action, observation = tuple(rng.normal(size=2)), tuple(rng.normal(size=2))
         nodes.append(tree.add_belief(tree.add_action(parent, action), observation))
+    return tree, nodes
+
+
+def _assert_guide_reads_whole_histories(value: ValueNetwork, policy: PolicyNetwork,
+                                        seed: int) -> None:
+    """The guide's values and policy conditions over a random tree, encoded in waves of
+    4 leaves, equal the networks' forward passes on each node's whole history."""
+    guide = NetworkGuide(value, policy)
+    tree, nodes = _random_tree(np.random.default_rng(seed), 12)
     leaves = [Leaf(n, int(tree.b_parent[n]), (0.0, 0.0), 3, False) for n in nodes[1:]]
-    values = np.concatenate([guide.evaluate(tree, leaves[i:i + 4], None).values
+    rng = FastRng(seed)
+    values = np.concatenate([guide.evaluate(tree, leaves[i:i + 4], rng).values
                              for i in range(0, len(leaves), 4)])
     histories = [tree.history(n) for n in nodes[1:]]
     with torch.no_grad():
-        expected = value(vector_batch(histories)).numpy() * 2.0
+        expected = value(vector_batch(histories)).numpy()
         conditions = policy.condition(vector_batch([tree.history(n) for n in nodes]))
-    np.testing.assert_allclose(values, expected, atol=1e-5)
-    first, all_conditions = guide._conditions_for(tree, 0)
-    assert first == nodes  # the first call encodes every node of the tree at once
-    np.testing.assert_allclose(all_conditions.numpy(), conditions.numpy(), atol=1e-5)
+    raw = (values - value.config.output_offset) / value.config.output_scale
+    np.testing.assert_allclose(raw, expected, atol=1e-5)
     for node, condition in zip(nodes, conditions, strict=True):
+        # every node was encoded for the policy with the values: no pass on demand
         assert guide._conditions_for(tree, node)[0] == [node]
         np.testing.assert_allclose(guide._conditions_for(tree, node)[1][0].numpy(),
                                    condition.numpy(), atol=1e-5)
+    # the wave's first proposals were decoded with the values
+    assert all(len(guide._pending[n]) == guide.block for n in nodes[1:])
+
+
+@pytest.mark.parametrize("policy_width", [16, 8])
+def test_the_guide_reads_a_tree_incrementally_as_whole_histories(policy_width: int) -> None:
+    """Encoders of one shape share a cache (one pass for both), others have one each."""
+    torch.manual_seed(0)
+    config = HistoryEncoderConfig(width=16, feedforward=32)
+    value = ValueNetwork(ValueConfig(encoder=config, output_scale=2.0)).eval()
+    policy = PolicyNetwork(PolicyConfig(encoder=replace(config, width=policy_width),
+                                        latent=4, hidden=8)).eval()
+    guide = NetworkGuide(value, policy)
+    assert (guide._value_cache is guide._policy_cache) == (policy_width == 16)
+    _assert_guide_reads_whole_histories(value, policy, 0)
+
+
+SHIPPED = sorted(Path(__file__).resolve().parents[2].glob("models/light_dark/*/value.pt"))
+
+
+@pytest.mark.parametrize("model", [p.parent for p in SHIPPED], ids=lambda p: p.name)
+def test_shipped_networks_read_incrementally_as_whole_histories(model: Path) -> None:
+    """The shipped checkpoints load and the fused incremental pass gives their outputs."""
+    value, policy = load_networks(model)
+    _assert_guide_reads_whole_histories(value, policy, 1)

@@ -208,7 +208,8 @@ def test_waves_batch_leaf_evaluations_and_keep_counts_exact():
     options = POMCPOWOptions(num_simulations=100, wave_size=8, max_depth=6)
     history = History([(0.0, 0.0), (1.0, 1.0)], [(1.0, 1.0)])
     result = POMCPOW(_far_goal_room(), options, evaluator=evaluator).search(_belief(), history)
-    assert max(evaluator.batches) > 1 and max(evaluator.batches) <= 8
+    # at most 8 new simulations per wave (waiting ones join the next): >= 100 / 8 calls
+    assert max(evaluator.batches) > 1 and len(evaluator.batches) >= 100 / 8
     assert sum(evaluator.batches) <= 100 and result.simulations == 100
     assert all(evaluator.history_checks)
     tree = result.tree
