@@ -1,10 +1,15 @@
 """Unguided POMCPOW against pomdpplanners 0.6.0's POMCPOW on the same light-dark room.
 
-    .venv/bin/pip install pomdpplanners==0.6.0   # benchmark-only, not in requirements
-    # it pins numba < 0.62, hence numpy < 2.3, against our numpy 2.4.6 pin: use a copy
-    # of the venv, or `.venv/bin/pip install numpy==2.4.6` again afterwards
-    .venv/bin/python scripts/benchmark_unguided_vs_pomdpplanners.py \\
-        [--calls 40] [--simulations 1000] [--episodes 50] [--budgets 100 1000]
+    # pomdpplanners pins numba < 0.62, hence numpy < 2.3, against our numpy 2.4.6 pin:
+    # run it from a separate venv that sees the project venv's packages behind its own
+    # numpy 2.2.6 (the project venv keeps numpy 2.4.6)
+    python3.11 -m venv /work/pp-venv && /work/pp-venv/bin/pip install numpy==2.2.6
+    echo $PWD/.venv/lib/python3.11/site-packages \\
+        > /work/pp-venv/lib/python3.11/site-packages/project_venv.pth
+    # pomdpplanners 0.6.0 and its dependencies must import there: on the development
+    # machine they sit in .venv already; elsewhere /work/pp-venv/bin/pip install them
+    PYTHONPATH=$PWD /work/pp-venv/bin/python scripts/benchmark_unguided_vs_pomdpplanners.py \\
+        [--core 1] [--calls 40] [--simulations 1000] [--episodes 50] [--budgets 100 1000]
 
 One process on one core (os.sched_setaffinity, torch at one thread). Part 1 times the
 first planning call of `--calls` rooms, ours and theirs alternating on the same room, and
@@ -61,7 +66,8 @@ from pgp_planner.pomcpow import POMCPOW, POMCPOWOptions
 from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_planner.stats import wilson_interval
 
-INSTALL = ".venv/bin/pip install pomdpplanners==0.6.0"
+INSTALL = ("a separate venv with numpy 2.2.6 that sees .venv's packages, and pomdpplanners "
+           "0.6.0 (module docstring)")
 OPTIONS = POMCPOWOptions()
 """Our defaults are the shared constants: k, alpha, c, depth 30, discount 1."""
 
@@ -73,8 +79,7 @@ def _import_pomdpplanners() -> Any:
         from POMDPPlanners.planners.mcts_planners import pomcpow  # noqa: F401
     except ImportError as error:
         sys.exit(f"pomdpplanners cannot be imported ({error}); this benchmark-only "
-                 f"dependency is installed with:\n    {INSTALL}\n(it needs numpy < 2.3 "
-                 "through numba: see the module docstring)")
+                 f"dependency needs {INSTALL} (numba needs numpy < 2.3)")
     return POMDPPlanners
 
 

@@ -7,6 +7,7 @@ measures the whole search). Beliefs and episode records are (n, 2) numpy arrays.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
@@ -52,7 +53,9 @@ class LightDark:
     def noise_variance(self, x: float) -> float:
         """w(x): the per-axis observation variance at abscissa x."""
         c = self.config
-        return c.noise_scale * abs(x - c.light_x) ** 4 + c.noise_floor
+        d = x - c.light_x
+        d *= d
+        return c.noise_scale * d * d + c.noise_floor
 
     def in_goal(self, state: Point) -> bool:
         """Whether a point lies in the goal disk."""
@@ -70,17 +73,25 @@ class LightDark:
         x, y = state[0] + action[0], state[1] + action[1]
         std = math.sqrt(self.noise_variance(x))
         observation = (x + std * rng.normal(), y + std * rng.normal())
-        terminal = self.in_goal((x, y))
+        dx, dy = x - self.goal[0], y - self.goal[1]
+        terminal = dx * dx + dy * dy <= self._radius_sq
         reward = self.config.goal_reward if terminal else -self.config.step_cost
         return (x, y), observation, reward, terminal
 
+    def transition(self, state: Point, action: Point, rng: FastRng) -> Point:
+        """s' = s + a alone: the search's step when it reuses an observation node."""
+        return state[0] + action[0], state[1] + action[1]
+
     def reward(self, state: Point, action: Point, next_state: Point) -> float:
         """+goal_reward when s' is in the goal, else -step_cost."""
-        return self.config.goal_reward if self.in_goal(next_state) else -self.config.step_cost
+        dx, dy = next_state[0] - self.goal[0], next_state[1] - self.goal[1]
+        inside = dx * dx + dy * dy <= self._radius_sq
+        return self.config.goal_reward if inside else -self.config.step_cost
 
     def is_terminal(self, state: Point) -> bool:
         """Entering the goal ends the episode."""
-        return self.in_goal(state)
+        dx, dy = state[0] - self.goal[0], state[1] - self.goal[1]
+        return dx * dx + dy * dy <= self._radius_sq
 
     def is_success(self, state: Point) -> bool:
         """The only terminal states are in the goal."""
@@ -88,8 +99,11 @@ class LightDark:
 
     def observation_likelihood(self, observation: Point, state: Point, action: Point,
                                next_state: Point) -> float:
-        """Density of o under N(s', w(x') I)."""
-        var = self.noise_variance(next_state[0])
+        """Density of o under N(s', w(x') I) (w inline: this runs every tree step)."""
+        c = self.config
+        d = next_state[0] - c.light_x
+        d *= d
+        var = c.noise_scale * d * d + c.noise_floor
         dx, dy = observation[0] - next_state[0], observation[1] - next_state[1]
         return math.exp(-(dx * dx + dy * dy) / (2.0 * var)) / (2.0 * math.pi * var)
 
@@ -113,23 +127,68 @@ class LightDark:
 
         The same distribution as rollout_action then step, step by step, until the goal
         or steps run out; the return does not depend on the observations, so none are
-        drawn. Each step reads two uniforms (radius, then angle) from one batch draw.
+        drawn. Random walks are drawn for WALKS_PER_BLOCK rollouts at once (each step
+        reads a radius and an angle uniform, in that order) with numpy and kept as running
+        sums of their steps, so a rollout only tests its walk's points against the goal:
+        no trigonometry and no draws per step. A walk cannot be in the
+        goal before it has got as far from its start as the goal's near edge, so the test
+        starts at the first such step, found by bisection on the walk's running maximum
+        distance (also precomputed); a walk that never gets that far costs O(log steps).
         """
+        if steps <= 0:
+            return 0.0, False
         c = self.config
-        x, y = state
-        goal_x, goal_y = self.goal
-        radius_sq, max_step, two_pi = self._radius_sq, c.max_step, 2.0 * math.pi
-        cost, cos, sin = c.step_cost, math.cos, math.sin
-        draws = rng.uniforms(2 * steps)
-        total, scale = 0.0, 1.0
-        for i in range(0, 2 * steps, 2):
-            radius = max_step * draws[i]
-            angle = math.pi - two_pi * draws[i + 1]
-            x += radius * cos(angle)
-            y += radius * sin(angle)
-            dx, dy = x - goal_x, y - goal_y
-            if dx * dx + dy * dy <= radius_sq:
-                return total + scale * c.goal_reward, True
-            total -= scale * cost
-            scale *= discount
-        return total, False
+        walks = _walks(rng, c.max_step, steps if steps > c.horizon else c.horizon)
+        i = walks.next
+        walks.next += 1
+        ox, oy = state[0] - self.goal[0], state[1] - self.goal[1]
+        # |C_j + o| >= |o| - |C_j|: no entry before reach >= |o| - radius (less a margin
+        # for rounding)
+        near = bisect.bisect_left(walks.reach[i], math.hypot(ox, oy) - c.goal_radius - 1e-9,
+                                  0, steps)
+        if near < steps:
+            radius_sq = self._radius_sq
+            xs, ys = walks.x[i, near:steps].tolist(), walks.y[i, near:steps].tolist()
+            for first, (x, y) in enumerate(zip(xs, ys, strict=True), near):
+                dx, dy = x + ox, y + oy
+                if dx * dx + dy * dy <= radius_sq:  # first steps of cost, then the goal
+                    return _discounted_cost(c.step_cost, first, discount) + (
+                        discount ** first * c.goal_reward), True
+        return _discounted_cost(c.step_cost, steps, discount), False
+
+
+WALKS_PER_BLOCK = 256
+
+
+@dataclass
+class _Walks:
+    """A block of random walks from the origin: x[i, j], y[i, j] after step j + 1, and
+    reach[i][j] the largest distance from the origin in steps 1..j + 1 (a list, for
+    bisection; converting x and y whole would cost more than their rollouts read)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    reach: list[list[float]]
+    next: int = 0
+
+
+def _walks(rng: FastRng, max_step: float, length: int) -> _Walks:
+    """The rng's current block of walks of length steps, a new one when it is used up."""
+    key = ("light_dark_walks", max_step, length)
+    walks = rng.scratch.get(key)
+    if walks is None or walks.next == WALKS_PER_BLOCK:
+        draws = rng.uniform_block((WALKS_PER_BLOCK, length, 2))
+        radius = max_step * draws[:, :, 0]
+        angle = math.pi - 2.0 * math.pi * draws[:, :, 1]
+        x = np.cumsum(radius * np.cos(angle), 1)
+        y = np.cumsum(radius * np.sin(angle), 1)
+        reach = np.maximum.accumulate(np.sqrt(x * x + y * y), 1)
+        walks = rng.scratch[key] = _Walks(x, y, reach.tolist())
+    return walks
+
+
+def _discounted_cost(cost: float, steps: int, discount: float) -> float:
+    """-cost * (1 + discount + ... + discount ** (steps - 1))."""
+    if discount == 1.0:
+        return -cost * steps
+    return -cost * (1.0 - discount ** steps) / (1.0 - discount)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -18,9 +18,9 @@ from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import SearchTree
 
 
-@dataclass(frozen=True)
-class Leaf:
-    """A newly created observation node hao waiting for its value estimate."""
+class Leaf(NamedTuple):
+    """A newly created observation node hao waiting for its value estimate (a named
+    tuple: one is made per simulation, and a frozen dataclass costs 3-4x more to make)."""
 
     belief_node: int
     """The new node hao; tree.history(belief_node) is the history a V~ network reads."""
@@ -47,7 +47,8 @@ class Rollout:
 class LeafEvaluation:
     """Values for a batch of leaves, in order; rollouts only from rollout evaluators."""
 
-    values: np.ndarray
+    values: np.ndarray | list[float]
+    """A (B,) array, or a list (what a rollout evaluator builds, one value at a time)."""
     rollouts: list[Rollout] | None = None
 
 
@@ -106,11 +107,18 @@ class RolloutEvaluator:
 
     def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
                  rng: FastRng) -> LeafEvaluation:
-        """Discounted rollout returns, leaf by leaf."""
-        values = np.empty(len(leaves))
+        """Discounted rollout returns, leaf by leaf (no Rollout traces unless a leaf is
+        recorded: nothing reads them then)."""
+        fast = self._fast_return
+        if fast is not None and not any(leaf.record for leaf in leaves):
+            gamma = self.discount
+            return LeafEvaluation([fast(leaf.state, leaf.remaining, rng, gamma)[0]
+                                   for leaf in leaves])
+        values: list[float] = []
         rollouts: list[Rollout] = []
-        for i, leaf in enumerate(leaves):
-            values[i], rollout = self.rollout(leaf.state, leaf.remaining, rng, leaf.record)
+        for leaf in leaves:
+            value, rollout = self.rollout(leaf.state, leaf.remaining, rng, leaf.record)
+            values.append(value)
             rollouts.append(rollout)
         return LeafEvaluation(values, rollouts)
 

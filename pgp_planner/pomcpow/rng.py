@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import bisect
 import itertools
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +24,9 @@ class FastRng:
         self.generator = np.random.default_rng(seed)
         self._uniform: list[float] = []
         self._normal: list[float] = []
+        self.scratch: dict[Hashable, Any] = {}
+        """Draws a domain precomputes in blocks from this stream (light-dark's random
+        walks), kept with the stream so that a seed still fixes everything."""
 
     def random(self) -> float:
         """A uniform draw in [0, 1)."""
@@ -38,6 +42,10 @@ class FastRng:
         draws = buffer[len(buffer) - n:]
         del buffer[len(buffer) - n:]
         return draws
+
+    def uniform_block(self, shape: tuple[int, ...]) -> np.ndarray:
+        """A float64 array of uniform draws in [0, 1), in C order."""
+        return self.generator.random(shape)
 
     def normal(self) -> float:
         """A standard normal draw."""

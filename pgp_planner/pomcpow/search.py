@@ -13,6 +13,7 @@ the pass that scores it, so waiting saves a network pass per such descent
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 import time
@@ -111,6 +112,10 @@ class POMCPOW:
         self._root_cumulative: list[float] = []
         self._unscored: set[int] = set()
         """Leaves of the wave in flight; a simulation reaching one waits (see above)."""
+        self._transition: Callable[[State, Action, FastRng], State] = getattr(
+            domain, "transition", lambda state, action, rng: domain.step(state, action, rng)[0])
+        """s' alone, for a step that reuses an observation node (its o and r are not
+        used); a domain's optional transition() skips drawing the observation."""
 
     def search(self, belief: ParticleBelief, history: History | None = None, *,
                seed: int | None = None, max_depth: int | None = None,
@@ -187,6 +192,7 @@ class POMCPOW:
                     done += 1
         for pending in carried:  # stopped between waves
             self._take_back(tree, pending.path)
+        tree.to_arrays()
         if done == 0:
             raise SearchStoppedError(stop_reason)
         return self._result(tree, done, time.monotonic() - start, stop_reason, records)
@@ -211,36 +217,51 @@ class POMCPOW:
         domain, opts = self.domain, self.options
         k_o, alpha_o, loss = opts.k_observation, opts.alpha_observation, opts.virtual_loss
         path, unscored = pending.path, self._unscored
+        k_a, alpha_a, exploration = opts.k_action, opts.alpha_action, opts.exploration
+        b_visits, a_visits, a_value_sum = tree.b_visits, tree.a_visits, tree.a_value_sum
+        b_children, a_children, a_generated = tree.b_children, tree.a_children, tree.a_generated
+        b_particles, b_weights, b_cumulative = tree.b_particles, tree.b_weights, tree.b_cumulative
         pending.waiting = None
         while depth < depth_limit:
             if h in unscored:
                 pending.waiting = (state, h, depth)
                 return
-            ha = self._select_action(tree, h, state, rng)
-            if ha < 0:
+            # ACTIONPROGWIDEN, then UCB1 (inline: this runs every tree step)
+            visits, actions = b_visits[h], b_children[h]
+            if len(actions) <= k_a * visits ** alpha_a and not self._widen(tree, h, state, rng):
                 break
+            ha = _ucb_child(actions, a_visits, a_value_sum, visits, exploration)
             action = tree.a_action[ha]
-            next_state, observation, reward, terminal = domain.step(state, action, rng)
-            children = tree.a_children[ha]
+            children = a_children[ha]
             new = False
-            if len(children) <= k_o * int(tree.a_visits[ha]) ** alpha_o:
+            if len(children) <= k_o * a_visits[ha] ** alpha_o:
+                next_state, observation, reward, terminal = domain.step(state, action, rng)
                 key = domain.observation_key(observation)
                 hao = -1 if key is None else tree.a_keys[ha].get(key, -1)
                 if hao < 0:
                     hao, new = tree.add_belief(ha, observation), True
                     if key is not None:
                         tree.a_keys[ha][key] = hao
-                tree.b_generated[hao] += 1
+                tree.count_generated(hao)
             else:
-                hao = children[rng.weighted_index(tree.b_generated[children].tolist())]
+                next_state = self._transition(state, action, rng)
+                hao = children[rng.cumulative_index(a_generated[ha])]
                 observation = tree.b_observation[hao]
-            tree.add_particle(hao, next_state, domain.observation_likelihood(
-                observation, state, action, next_state))
-            tree.b_visits[h] += 1
-            tree.a_visits[ha] += 1
-            tree.a_value_sum[ha] -= loss
+            # tree.add_particle and tree.resample, inline (every tree step runs them)
+            weight = domain.observation_likelihood(observation, state, action, next_state)
+            particles, cumulative = b_particles[hao], b_cumulative[hao]
+            particles.append(next_state)
+            b_weights[hao].append(weight)
+            cumulative.append(cumulative[-1] + weight if cumulative else weight)
+            b_visits[h] += 1
+            a_visits[ha] += 1
+            a_value_sum[ha] -= loss
             if not new:
-                next_state = tree.resample(hao, rng.random())
+                u, total = rng.random(), cumulative[-1]
+                last = len(particles) - 1
+                next_state = particles[min(int(u * len(particles)), last) if total <= 0.0
+                                       else min(bisect.bisect_right(cumulative, u * total),
+                                                last)]
                 reward = domain.reward(state, action, next_state)
                 terminal = domain.is_terminal(next_state)
             path.append((h, ha, hao, reward))
@@ -253,28 +274,23 @@ class POMCPOW:
                 return
             state, h, depth = next_state, hao, depth + 1
 
-    def _select_action(self, tree: SearchTree, h: int, state: State, rng: FastRng) -> int:
-        """ACTIONPROGWIDEN then UCB1; -1 when h has no action and none can be proposed."""
+    def _widen(self, tree: SearchTree, h: int, state: State, rng: FastRng) -> bool:
+        """Add a proposed action to h (the widening step); False when h has no action and
+        none can be proposed (at the root that is an error)."""
         opts = self.options
-        visits = int(tree.b_visits[h])
         children = tree.b_children[h]
-        if len(children) <= opts.k_action * visits ** opts.alpha_action:
-            tries = opts.root_proposal_tries if h == ROOT and not children else 1
-            for attempt in range(tries):
-                if opts.proposal_particle == "independent" or attempt > 0:
-                    state = self._belief_particle(tree, h, rng)
-                action = self.proposal.propose(tree, h, state, rng)
-                if action is not None:
-                    tree.add_action(h, action)
-                    break
-            else:
-                if not children:
-                    if h == ROOT:
-                        raise NoFeasibleActionError(
-                            f"the proposal gave no action at the root in {tries} particles")
-                    return -1
-        return _ucb_child(children, tree.a_visits[children].tolist(),
-                          tree.a_value_sum[children].tolist(), visits, opts.exploration)
+        tries = opts.root_proposal_tries if h == ROOT and not children else 1
+        for attempt in range(tries):
+            if opts.proposal_particle == "independent" or attempt > 0:
+                state = self._belief_particle(tree, h, rng)
+            action = self.proposal.propose(tree, h, state, rng)
+            if action is not None:
+                tree.add_action(h, action)
+                return True
+        if not children and h == ROOT:
+            raise NoFeasibleActionError(
+                f"the proposal gave no action at the root in {tries} particles")
+        return bool(children)
 
     def _belief_particle(self, tree: SearchTree, h: int, rng: FastRng) -> State:
         """A particle of belief node h: a root particle by weight at the root, else one of
@@ -289,10 +305,13 @@ class POMCPOW:
         if not pending:
             return
         result = self.evaluator.evaluate(tree, [p.leaf for p in pending], rng)
-        values = np.asarray(result.values, dtype=float)
-        if values.shape != (len(pending),) or not all(map(math.isfinite, values.tolist())):
+        values = result.values
+        if isinstance(values, np.ndarray):
+            values = values.tolist() if values.ndim == 1 else None
+        if (values is None or len(values) != len(pending)
+                or not all(map(math.isfinite, values))):
             raise NonFiniteValueError(f"leaf values must be {len(pending)} finite numbers, got "
-                                 f"{values!r}")
+                                      f"{result.values!r}")
         for i, p in enumerate(pending):
             p.value = float(values[i])
             if result.rollouts is not None:
@@ -329,17 +348,19 @@ class POMCPOW:
 
 def _ucb_child(children: list[int], visits: list[int], value_sums: list[float],
                parent_visits: int, exploration: float) -> int:
-    """The first unvisited child, else the first argmax of Q + c sqrt(log N(h) / N(ha)).
+    """The first unvisited child, else the first argmax of Q + c sqrt(log N(h) / N(ha)),
+    with visits and value_sums the tree's lists (indexed by action node).
 
     A Python loop over float lists: cheaper than numpy for the few children of a node,
     and the same floating-point operations, so the same choice.
     """
     log_visits = math.log(parent_visits) if parent_visits > 0 else 0.0
-    best, best_score = children[0], -math.inf
-    for child, n, total in zip(children, visits, value_sums, strict=True):
+    best, best_score, sqrt = children[0], -math.inf, math.sqrt
+    for child in children:
+        n = visits[child]
         if n == 0:
             return child
-        score = total / n + exploration * math.sqrt(log_visits / n)
+        score = value_sums[child] / n + exploration * sqrt(log_visits / n)
         if score > best_score:
             best, best_score = child, score
     return best

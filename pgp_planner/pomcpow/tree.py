@@ -1,9 +1,11 @@
 """The search tree as flat arrays indexed by node id.
 
-Belief nodes (h, and every hao) and action nodes (ha) live in two id spaces. Counters and
-values are numpy arrays pre-sized and grown by doubling; labels (actions, observations)
-and the per-node particle sets B/W and child lists are Python lists indexed by the same
-ids, because they hold domain objects and grow one item at a time.
+Belief nodes (h, and every hao) and action nodes (ha) live in two id spaces. Every field
+is a Python list indexed by node id while the search runs: a list item is read and
+written 5-10x faster than a numpy scalar, which is most of what a tree step does. When
+the search returns it calls to_arrays(), after which the counters and values are numpy
+arrays (readers index them with lists and slices); labels (actions, observations), the
+per-node particle sets B/W and child lists stay lists, as they hold domain objects.
 """
 
 from __future__ import annotations
@@ -21,25 +23,28 @@ ROOT = 0
 class SearchTree:
     """Belief nodes 0..num_belief-1 (0 is the root) and action nodes 0..num_action-1."""
 
-    def __init__(self, root_history: History | None = None, capacity: int = 256) -> None:
+    def __init__(self, root_history: History | None = None) -> None:
         # Without a given prefix, o0 is unknown (None): histories still line up.
         self.root_history = History([None], []) if root_history is None else root_history
         # Belief nodes.
-        self.b_parent = np.full(capacity, -1, dtype=np.int64)
-        self.b_depth = np.zeros(capacity, dtype=np.int64)
-        self.b_visits = np.zeros(capacity, dtype=np.int64)
-        self.b_generated = np.zeros(capacity, dtype=np.int64)
+        self.b_parent: list[int] | np.ndarray = []
+        self.b_depth: list[int] | np.ndarray = []
+        self.b_visits: list[int] | np.ndarray = []
+        self.b_generated: list[int] | np.ndarray = []
         self.b_observation: list[Observation] = []
         self.b_children: list[list[int]] = []
         self.b_particles: list[list[State]] = []
         self.b_weights: list[list[float]] = []
         self.b_cumulative: list[list[float]] = []  # running sums of b_weights, for bisection
         # Action nodes.
-        self.a_parent = np.full(capacity, -1, dtype=np.int64)
-        self.a_visits = np.zeros(capacity, dtype=np.int64)
-        self.a_value_sum = np.zeros(capacity, dtype=np.float64)
+        self.a_parent: list[int] | np.ndarray = []
+        self.a_visits: list[int] | np.ndarray = []
+        self.a_value_sum: list[float] | np.ndarray = []
         self.a_action: list[Action] = []
         self.a_children: list[list[int]] = []
+        self.a_generated: list[list[int]] = []
+        """Running sums of b_generated over each action node's children, in a_children's
+        order (a child is drawn by bisection on them, without summing per step)."""
         self.a_keys: list[dict[Hashable, int]] = []
         self.num_belief = 0
         self.num_action = 0
@@ -50,17 +55,18 @@ class SearchTree:
     def add_belief(self, parent_action: int, observation: Observation) -> int:
         """A new belief node under action node parent_action (-1 for the root)."""
         node = self.num_belief
-        if node == len(self.b_parent):
-            self.b_parent, self.b_depth, self.b_visits, self.b_generated = (
-                _grown(a) for a in (self.b_parent, self.b_depth, self.b_visits,
-                                     self.b_generated)
-            )
-        self.b_parent[node] = parent_action
+        depth = 0
         if parent_action >= 0:
-            depth = int(self.b_depth[self.a_parent[parent_action]]) + 1
-            self.b_depth[node] = depth
-            self.max_depth = max(self.max_depth, depth)
+            depth = self.b_depth[self.a_parent[parent_action]] + 1
+            if depth > self.max_depth:
+                self.max_depth = depth
             self.a_children[parent_action].append(node)
+            generated = self.a_generated[parent_action]
+            generated.append(generated[-1] if generated else 0)
+        self.b_parent.append(parent_action)
+        self.b_depth.append(depth)
+        self.b_visits.append(0)
+        self.b_generated.append(0)
         self.b_observation.append(observation)
         self.b_children.append([])
         self.b_particles.append([])
@@ -72,17 +78,25 @@ class SearchTree:
     def add_action(self, parent_belief: int, action: Action) -> int:
         """A new action node under belief node parent_belief."""
         node = self.num_action
-        if node == len(self.a_parent):
-            self.a_parent, self.a_visits, self.a_value_sum = (
-                _grown(a) for a in (self.a_parent, self.a_visits, self.a_value_sum)
-            )
-        self.a_parent[node] = parent_belief
+        self.a_parent.append(parent_belief)
+        self.a_visits.append(0)
+        self.a_value_sum.append(0.0)
         self.a_action.append(action)
         self.a_children.append([])
+        self.a_generated.append([])
         self.a_keys.append({})
         self.b_children[parent_belief].append(node)
         self.num_action += 1
         return node
+
+    def count_generated(self, belief: int) -> None:
+        """One more generation of observation node belief (b_generated and the running
+        sums of its parent's children)."""
+        self.b_generated[belief] += 1
+        action = self.b_parent[belief]
+        generated = self.a_generated[action]
+        for i in range(self.a_children[action].index(belief), len(generated)):
+            generated[i] += 1
 
     def add_particle(self, belief: int, state: State, weight: float) -> None:
         """Append s' with weight Z(o | s, a, s') to B(hao), W(hao)."""
@@ -131,6 +145,11 @@ class SearchTree:
         return self.history(int(self.a_parent[action_node])), self.a_action[action_node]
 
 
-def _grown(array: np.ndarray) -> np.ndarray:
-    """The array doubled in length (new slots are written when their node is made)."""
-    return np.concatenate([array, np.zeros_like(array)])
+    # ----- after the search -----
+    def to_arrays(self) -> None:
+        """The counters and values as numpy arrays (the search's last step; idempotent)."""
+        for name, dtype in (("b_parent", np.int64), ("b_depth", np.int64),
+                            ("b_visits", np.int64), ("b_generated", np.int64),
+                            ("a_parent", np.int64), ("a_visits", np.int64),
+                            ("a_value_sum", np.float64)):
+            setattr(self, name, np.asarray(getattr(self, name), dtype=dtype))

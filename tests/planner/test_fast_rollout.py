@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pgp_planner.domains.light_dark import LightDark
+from pgp_planner.domains.light_dark import WALKS_PER_BLOCK, LightDark
 from pgp_planner.domains.light_dark_problem import sample_light_dark
 from pgp_planner.pomcpow import POMCPOW, FastRng, POMCPOWOptions
 from pgp_planner.pomcpow.hooks import RolloutEvaluator
@@ -14,11 +14,18 @@ GOAL = (-1.5, 0.0)
 
 
 class _ScriptedRng:
-    """Serves one fixed list of uniforms, in order, to random() and uniforms(); normal()
-    is 0, so a step-by-step rollout and the fused one read the same actions."""
+    """Serves one fixed list of uniforms, in order, to random(), uniforms() and
+    uniform_block(); normal() is 0, so a step-by-step rollout and the fused one read the
+    same actions."""
 
     def __init__(self, uniforms: list[float]) -> None:
         self._draws = list(uniforms)
+        self.scratch: dict = {}
+
+    def uniform_block(self, shape: tuple[int, ...]) -> np.ndarray:
+        size = math.prod(shape)
+        taken, self._draws = self._draws[:size], self._draws[size:]
+        return np.array(taken).reshape(shape)
 
     def random(self) -> float:
         return self._draws.pop(0)
@@ -53,15 +60,23 @@ def test_uniforms_are_fresh_draws_in_the_unit_interval():
 
 @pytest.mark.parametrize("discount", [1.0, 0.95])
 def test_fused_return_equals_the_step_by_step_one_for_the_same_actions(discount):
+    """One block of walks serves WALKS_PER_BLOCK rollouts, each reading its 30 steps'
+    (radius, angle) uniforms in order, as the step-by-step rollout does."""
     room = LightDark(GOAL)
     draws = np.random.default_rng(0)
-    for _ in range(300):
-        uniforms = draws.random(60).tolist()
+    uniforms = draws.random(WALKS_PER_BLOCK * 60).tolist()
+    fused_rng = _ScriptedRng(uniforms)
+    successes = 0
+    for i in range(WALKS_PER_BLOCK):
         state = (float(draws.uniform(-2.5, 0.5)), float(draws.uniform(-1.0, 1.0)))
-        fused = room.rollout_return(state, 30, _ScriptedRng(uniforms), discount)
-        reference = _step_by_step(room, state, 30, _ScriptedRng(uniforms), discount)
+        steps = 30 if i % 2 else int(draws.integers(1, 31))  # a walk's first steps only
+        fused = room.rollout_return(state, steps, fused_rng, discount)
+        reference = _step_by_step(room, state, steps,
+                                  _ScriptedRng(uniforms[60 * i:60 * (i + 1)]), discount)
         assert fused[1] == reference[1]
         assert fused[0] == pytest.approx(reference[0], abs=1e-9)
+        successes += fused[1]
+    assert 0 < successes < WALKS_PER_BLOCK
 
 
 def test_fused_return_has_the_step_by_step_distribution():
