@@ -58,7 +58,11 @@ class History:
 
 class Domain(Protocol):
     """A POMDP as the search uses it. States, actions and observations are the domain's
-    own types (light-dark uses float tuples because they are fastest for scalar maths)."""
+    own types (light-dark uses float tuples because they are fastest for scalar maths).
+
+    Optional, found by name: transition(s, a, rng) -> s' (the s' of step without drawing
+    o or r, for the steps that reuse an observation node) and rollout_return (hooks.py's
+    FastReturn); without them the search uses step and the step-by-step rollout."""
 
     def belief_states(self, belief: ParticleBelief) -> Sequence[State]:
         """The belief's particles as search states (index-aligned with belief.weights)."""

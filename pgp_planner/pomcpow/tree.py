@@ -147,7 +147,8 @@ class SearchTree:
 
     # ----- after the search -----
     def to_arrays(self) -> None:
-        """The counters and values as numpy arrays (the search's last step; idempotent)."""
+        """The counters and values as numpy arrays (the search's last step; idempotent;
+        no node can be added afterwards)."""
         for name, dtype in (("b_parent", np.int64), ("b_depth", np.int64),
                             ("b_visits", np.int64), ("b_generated", np.int64),
                             ("a_parent", np.int64), ("a_visits", np.int64),
