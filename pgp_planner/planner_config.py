@@ -37,10 +37,11 @@ class PlannerConfig:
     """Share of a guided search's action proposals drawn from the domain's random sampler
     instead of the policy network (NetworkGuide.prior_fraction)."""
 
-    project_tokens: bool = True
-    """Guided searches: policy tokens are moved onto the nearest realisable PICK / PLACE
-    (fetch_guide.TokenProjection); False takes them literally and falls back to the
-    random sampler where they miss."""
+    project_tokens: bool = False
+    """Guided searches: True moves policy tokens onto the nearest realisable PICK / PLACE
+    (fetch_guide.TokenProjection); False (the default: it fetched more often on the
+    validation scenes) takes them literally and falls back to the random sampler where
+    they miss."""
 
     goal_place_first: bool = True
     """Guided searches: the first action proposed at a belief node where the cup holds a

@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> None:
                         default=True, help="guided methods: a held target's first proposal "
                         "is a goal PLACE, as in the planner service (GoalPlaceFirst)")
     parser.add_argument("--project-tokens", action=argparse.BooleanOptionalAction,
-                        default=True, help="guided methods: move policy tokens onto the "
+                        default=False, help="guided methods: move policy tokens onto the "
                         "nearest realisable action (fetch_guide.TokenProjection)")
     parser.add_argument("--workers", type=int, default=1,
                         help="worker processes (local) or CPUs of a local Ray instance")

@@ -51,7 +51,7 @@ class FetchEvalJob:
     """Guided: a held target's first proposal is a goal PLACE (GoalPlaceFirst)."""
     threads: int = 1
     """torch CPU threads in the worker."""
-    project_tokens: bool = True
+    project_tokens: bool = False
     """Guided: policy tokens moved onto realisable actions (fetch_guide.TokenProjection)."""
 
 

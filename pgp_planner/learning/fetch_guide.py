@@ -58,9 +58,13 @@ class TokenProjection:
     """... and how many rings (8 centres on ring k)."""
     motions: int = 3
     """Candidates that pass the cheap tests whose IK and motion are tried, at most."""
-    enabled: bool = True
-    """False: tokens are taken literally (the proposal itself, nothing moved), the first
-    round's behaviour, kept for comparison."""
+    enabled: bool = False
+    """True moves tokens as above; False (the default) takes them literally (the proposal
+    itself, nothing moved). Projected, the shipped unknown-class policy's proposals were
+    realised far more often and the search fetched far less often: 4 of 16 validation
+    scenes against 10 of 16 literally (docs/fetch_learning.md, "Proposals the robot can
+    use"): the proposals are poor, and literally the random sampler makes nearly all of
+    them."""
 
 
 class FetchTokenRealiser:

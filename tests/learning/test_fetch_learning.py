@@ -162,9 +162,8 @@ def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -
     action = FetchTokenRealiser(domain)(token, start, FastRng(0))
     assert action is not None and action.kind == PICK and action.object_index == 1
     assert np.allclose(action.contact_point[:2], top[:2], atol=1e-6)
-    assert not FetchTokenRealiser(domain).projected
     # A contact beside every object is moved onto the nearest object's top face.
-    realiser = FetchTokenRealiser(domain)
+    realiser = FetchTokenRealiser(domain, TokenProjection(enabled=True))
     beside = top + np.array([-0.06, 0.0, 0.0])
     projected = realiser(np.array([0.0, *beside, 0.0, 0.0, 1.0, 0.0]), start, FastRng(0))
     assert projected is not None and projected.object_index == 1
@@ -279,7 +278,7 @@ def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchD
     clear centre around it."""
     from pgp_fetch.sampling import in_place_regions
     from pgp_fetch.scene import state_from_world
-    from pgp_planner.learning.fetch_guide import FetchTokenRealiser
+    from pgp_planner.learning.fetch_guide import FetchTokenRealiser, TokenProjection
     from pgp_planner.pomcpow.rng import FastRng
     from pgp_world import World
     from pgp_world.fixtures import GOAL_CENTER
@@ -291,7 +290,7 @@ def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchD
     pick = domain.sample_pick(start, FastRng(1), index=1)
     assert pick is not None
     held, _, _, _ = domain.step(start, pick, FastRng(0))
-    realiser = FetchTokenRealiser(domain)
+    realiser = FetchTokenRealiser(domain, TokenProjection(enabled=True))
     between = np.array([1.0, 0.33, -0.14, 0.6, 0.0, 0.0, 0.0, 0.0])
     assert realiser(between, held, FastRng(0)) is None
     assert realiser.rejections == {"off_support": 1}
