@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -76,11 +77,15 @@ class TrainResult:
     best_metrics: dict[str, float]
     steps_run: int
     history: list[dict[str, float]]
+    stopped_early: bool = False
+    """True when patience ended training; False when the step budget did, i.e. the
+    held-out score may still have been improving (the best step is then the last one)."""
 
     def summary(self, config: TrainConfig) -> dict[str, object]:
         """What a checkpoint records about training."""
         return {"config": asdict(config), "best_step": self.best_step,
-                "best_metrics": self.best_metrics, "steps_run": self.steps_run}
+                "best_metrics": self.best_metrics, "steps_run": self.steps_run,
+                "stopped_early": self.stopped_early}
 
 
 def _fit(model: torch.nn.Module, train_step: Callable[[np.random.Generator], torch.Tensor],
@@ -99,7 +104,7 @@ def _fit(model: torch.nn.Module, train_step: Callable[[np.random.Generator], tor
     writer = SummaryWriter(str(log_dir)) if log_dir is not None else None
     best_score, best_step, best_state, best_metrics = -math.inf, 0, None, {}
     history: list[dict[str, float]] = []
-    waited, step = 0, 0
+    waited, step, stopped_early = 0, 0, False
     bar = tqdm(range(1, config.steps + 1), unit="step", disable=not progress)
     for step in bar:
         model.train()
@@ -124,13 +129,17 @@ def _fit(model: torch.nn.Module, train_step: Callable[[np.random.Generator], tor
         else:
             waited += 1
             if waited >= config.patience:
+                stopped_early = True
                 break
     if writer is not None:
         writer.close()
     if best_state is not None:
         model.load_state_dict(best_state)
     model.eval()
-    return TrainResult(model, best_step, best_metrics, step, history)
+    if not stopped_early and best_step == step:
+        warnings.warn(f"training ended at its step budget ({step}) with the held-out score "
+                      "still improving: raise --value-steps / --policy-steps", stacklevel=2)
+    return TrainResult(model, best_step, best_metrics, step, history, stopped_early)
 
 
 def _seeded(seed: int) -> None:
@@ -253,6 +262,21 @@ def preference_candidates(table: PrefixTable, samples: Samples, q_network: Value
     return torch.from_numpy(candidates), weights
 
 
+def proposal_spread(policy: PolicyNetwork, condition: torch.Tensor,
+                    samples: int = 16) -> dict[str, float]:
+    """How far the proposals of one history spread (a diagnostic, not a stopping score):
+    the standard deviation of each action dimension over samples decoded from the prior,
+    averaged over histories, and the mean proposed |a|. A decoder that ignores its latent
+    (posterior collapse, or an undertrained CVAE) proposes one point per history; the
+    search then cannot branch in that direction."""
+    actions = policy.sample(condition, samples)
+    sd = actions.std(dim=1).mean(dim=0)
+    out = {f"proposal_sd_{i}": float(v) for i, v in enumerate(sd)}
+    out["proposal_sd_min"] = float(sd.min())
+    out["proposal_norm"] = float(actions.norm(dim=-1).mean())
+    return out
+
+
 def train_policy(table: PrefixTable, method: str, config: TrainConfig,
                  q_network: ValueNetwork | None = None,
                  model_config: PolicyConfig | None = None, log_dir: Path | None = None,
@@ -308,8 +332,10 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
         state = torch.random.get_rng_state()
         torch.manual_seed(config.seed)  # the same ELBO noise at every evaluation
         with torch.no_grad():
-            loss = loss_of(val_set, val_candidates, None).item()
+            condition = model.condition(table.batch(val_set))
+            loss = loss_of(val_set, val_candidates, None, condition).item()
+            spread = proposal_spread(model, condition)
         torch.random.set_rng_state(state)
-        return {"loss": loss, "score": -loss}
+        return {"loss": loss, "score": -loss, **spread}
 
     return _fit(model, step, evaluate, config, log_dir, progress)

@@ -58,6 +58,21 @@ def test_preference_policy_trains_with_a_q_network() -> None:
     policy = train_policy(table, "pgp", quick(40), q_network=q, model_config=tiny_policy(),
                           progress=False)
     assert policy.history[-1]["loss"] < policy.history[0]["loss"]
+    spread = policy.history[-1]
+    assert spread["proposal_sd_min"] <= min(spread["proposal_sd_0"], spread["proposal_sd_1"])
+    assert 0.0 < spread["proposal_norm"] <= 2.0 + 1e-6
+
+
+def test_training_records_whether_patience_or_the_step_budget_ended_it() -> None:
+    table = sided_table()
+    with pytest.warns(UserWarning, match="step budget"):
+        short = train_value(table, "sf_pgp", replace(quick(20), eval_every=10, patience=50),
+                            tiny_value(), progress=False)
+    assert not short.stopped_early and short.best_step == short.steps_run
+    assert short.summary(quick(20))["stopped_early"] is False
+    flat = train_value(table, "sf_pgp", replace(quick(200), learning_rate=0.0, eval_every=5,
+                                                patience=2), tiny_value(), progress=False)
+    assert flat.stopped_early and flat.steps_run < 200
 
 
 def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
