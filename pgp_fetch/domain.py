@@ -71,16 +71,20 @@ class FetchDomain:
     def step(self, state: FetchState, action: FetchAction,
              rng: FastRng) -> tuple[FetchState, FetchObservation, float, bool]:
         """Execute action from state in the World: (s', o, r, terminal)."""
-        checkpoint()
-        self.show(state)
-        if applicable(state, action):
-            next_state = execute(self.world, state, action, self.config, self._free_path)
-        else:
-            next_state = failed_state(state)
+        next_state = self.transition(state, action, rng)
         observation = render_observation(self.world, self.config)
         next_state = _with_cloud(next_state, observation)
         return next_state, observation, self.reward(state, action, next_state), \
             next_state.terminal
+
+    def transition(self, state: FetchState, action: FetchAction, rng: FastRng) -> FetchState:
+        """The s' of step without rendering its observation (the World then shows s'):
+        the search's hook for steps that reuse an observation node, and the rollouts'."""
+        checkpoint()
+        self.show(state)
+        if not applicable(state, action):
+            return failed_state(state)
+        return execute(self.world, state, action, self.config, self._free_path)
 
     def _free_path(self, path: np.ndarray) -> bool:
         """Whether the arm (and what it holds) touches nothing along path, checked at
@@ -145,16 +149,13 @@ class FetchDomain:
     def rollout_return(self, state: FetchState, steps: int, rng: FastRng,
                        discount: float) -> tuple[float, bool]:
         """(discounted return, success) of a random rollout of at most steps actions:
-        rollout_action and step's transition and rewards, without rendering the
-        observations nobody reads (the search's rollout hook calls this unless it
+        rollout_action, transition and reward, without rendering the observations
+        nobody reads (the search's rollout hook calls this unless it
         records the rollout)."""
         total, scale = 0.0, 1.0
         for _ in range(steps):
-            checkpoint()
             action = self.rollout_action(state, rng)
-            self.show(state)
-            next_state = (execute(self.world, state, action, self.config, self._free_path)
-                          if applicable(state, action) else failed_state(state))
+            next_state = self.transition(state, action, rng)
             total += scale * self.reward(state, action, next_state)
             scale *= discount
             if next_state.terminal:

@@ -5,11 +5,11 @@ Run: .venv/bin/python scripts/benchmark_fetch.py [--steps 20] [--simulations 20]
 [--episode-seed 3]. Prints one line per figure (medians over the given counts).
 
 .venv/bin/python scripts/benchmark_fetch.py --calls 5 [--call-simulations 100]: only the
-planning calls, on the demo's first frame (unknown classes, scene seed 0, 20 particles,
-one core per process, OMP_NUM_THREADS=1): unguided serial (the baseline), unguided with 2
-root-parallel workers (the pool kept warm across calls, as a planner keeps it) and
-PGP-guided serial with the shipped networks, each over --calls search seeds; wall and CPU
-seconds per call (median, max).
+planning calls, on the demo's first frame (unknown classes, scene seed 0, 20 particles;
+run it with OMP_NUM_THREADS=1, as the planner node runs): unguided serial (the
+baseline), unguided with 2 root-parallel workers (the pool kept warm across calls, as
+a planner keeps it) and PGP-guided serial with the shipped networks, each over --calls
+search seeds; wall and CPU seconds per call (median, max).
 """
 
 from __future__ import annotations

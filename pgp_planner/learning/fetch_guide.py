@@ -76,7 +76,8 @@ class FetchTokenRealiser:
         self.projection = projection or TokenProjection()
         self.rejections: Counter[str] = Counter()
         """Why tokens were rejected: wrong_kind, off_face (no point of the face fits the
-        cup), no_motion (pick), no_clear_place, no_place (no motion)."""
+        cup), no_motion (pick), off_support, no_clear_place (projected: no clear centre
+        near it), no_place (no clear release with a motion)."""
         self.projected: Counter[str] = Counter()
         """Realised tokens that had to be moved: pick, place."""
 
@@ -141,6 +142,12 @@ class FetchTokenRealiser:
         if not in_place_regions(*centre, d.config):
             self.rejections["off_support"] += 1
             return None
+        if not self.projection.enabled:  # the token as it is: one release test, in here
+            position = place_position(float(centre[0]), float(centre[1]), height, d.config)
+            action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
+            if action is None:
+                self.rejections["no_place"] += 1
+            return action
         tries, clear = 0, 0
         for k, xy in enumerate(self._place_points(centre)):
             position = place_position(float(xy[0]), float(xy[1]), height, d.config)
@@ -160,8 +167,6 @@ class FetchTokenRealiser:
     def _place_points(self, centre: np.ndarray) -> list[np.ndarray]:
         """centre, then rings of centres around it in the same region, nearest first."""
         config, step = self.domain.config, self.projection.place_step
-        if not self.projection.enabled:
-            return [centre]
         in_goal = in_goal_square(centre, goal_half_extent(config))
         points = [centre]
         for k in range(1, self.projection.place_rings + 1):
