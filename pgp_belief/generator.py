@@ -64,6 +64,15 @@ def object_pose(class_index: int, position: np.ndarray, yaw: float) -> ObjectPos
                       float(np.angle(np.exp(1j * yaw))), size)
 
 
+def draw_hidden_target(rng: np.random.Generator) -> ObjectPose:
+    """The prior of the hidden target: a tool class, uniform where scenes put targets,
+    any yaw (the rejection tests make it invisible, clear and graspable)."""
+    region = TARGET_REGION
+    xy = np.asarray(region.center) + rng.uniform(-1.0, 1.0, 2) * region.half_extent
+    return object_pose(int(rng.choice(TARGET_CLASSES)), np.array([*xy, 0.0]),
+                       float(rng.uniform(-np.pi, np.pi)))
+
+
 def check_particle(domain: FetchDomain, state: FetchState, looks_red: Sequence[bool | None],
                    config: GeneratorConfig) -> list[str]:
     """Reasons the particle breaks a rejection test (empty = accepted); looks_red per object
@@ -143,12 +152,6 @@ class BeliefGenerator:
                     out.append(pose)
         return out
 
-    def _hidden_target(self, rng: np.random.Generator) -> ObjectPose:
-        region = TARGET_REGION
-        xy = np.asarray(region.center) + rng.uniform(-1.0, 1.0, 2) * region.half_extent
-        return object_pose(int(rng.choice(TARGET_CLASSES)), np.array([*xy, 0.0]),
-                           float(rng.uniform(-np.pi, np.pi)))
-
     def generate(self, evidence: Sequence[ObjectEvidence], rng: np.random.Generator,
                  joints: np.ndarray | None = None, count: int | None = None
                  ) -> list[FetchState]:
@@ -167,7 +170,7 @@ class BeliefGenerator:
         for _ in range(cfg.max_draws):
             objects = [c[int(rng.integers(len(c)))] for c in candidates]
             if hidden:
-                objects.append(self._hidden_target(rng))
+                objects.append(draw_hidden_target(rng))
             state = FetchState(tuple(objects), -1, joints)
             self.domain.show(state)
             if hidden and sees_object(self.domain.world, len(objects) - 1, objects[-1],

@@ -41,6 +41,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from pgp_belief.generator import BeliefGenerationError, BeliefGenerator, GeneratorConfig
+from pgp_belief.hidden_target import HiddenTargetConfig
 from pgp_belief.messages import (
     InputRejected,
     belief_msg,
@@ -88,6 +89,7 @@ class BeliefNodeConfig:
     core of a small machine is free then."""
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
+    hidden: HiddenTargetConfig = field(default_factory=HiddenTargetConfig)
 
     def __post_init__(self) -> None:
         if self.generator_workers < 1:
@@ -102,7 +104,7 @@ class BeliefNode(Node):
         generator = (
             ParallelBeliefGenerator(domain, c.generator, c.generator_workers, c.camera)
             if c.generator_workers > 1 else BeliefGenerator(domain, c.generator, c.camera))
-        self.tracker = BeliefTracker(generator, c.filter)
+        self.tracker = BeliefTracker(generator, c.filter, c.hidden)
         self._jobs: queue.Queue[Callable[[], None] | None] = queue.Queue()
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.belief_pub = self.create_publisher(Belief, "/belief", latched)

@@ -2,7 +2,9 @@
 
 The belief node's whole job without ROS. Detections arrive (perceive): with no belief
 yet, the generator builds one from them; later ones are kept for reinvigoration only.
-After each executed step (update) the particle filter moves the belief on; an update
+After each executed step (update) the particle filter moves the belief on, and the
+hidden target's guesses are redrawn consistent with every view and miss so far
+(pgp_belief/hidden_target.py: resampling alone collapsed them onto one wrong place); an update
 that fails (typed errors below, InputRejected from the message checks) or is stopped
 (UpdateStopped: cancel, deadline) leaves the belief as it was. reset forgets it.
 Randomness comes from the caller (a generator per input), so the same input on the same
@@ -17,9 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pgp_belief.generator import BeliefGenerator
+from pgp_belief.hidden_target import HiddenTargetConfig, HiddenTargetMove
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.particle_filter import FilterConfig, ObservedFrame, ParticleFilter, Progress
-from pgp_fetch import FetchAction, FetchState
+from pgp_fetch import PICK, FetchAction, FetchState
 from pgp_perception.geometry import CameraModel
 from pgp_world.records import CameraIntrinsics
 
@@ -50,9 +53,11 @@ class TrackedBelief:
 class BeliefTracker:
     """The belief over one FetchDomain; not thread-safe (the node serialises calls)."""
 
-    def __init__(self, generator: BeliefGenerator, config: FilterConfig | None = None
-                 ) -> None:
+    def __init__(self, generator: BeliefGenerator, config: FilterConfig | None = None,
+                 hidden: HiddenTargetConfig | None = None) -> None:
         self.generator, self.config = generator, config or FilterConfig()
+        self.hidden = HiddenTargetMove(generator, hidden)
+        """Keeps the hidden target's guesses spread (pgp_belief/hidden_target.py)."""
         self.belief: TrackedBelief | None = None
         self.evidence: list[ObjectEvidence] = []
         """The latest detections (what reinvigoration draws from)."""
@@ -64,6 +69,7 @@ class BeliefTracker:
     def reset(self) -> None:
         """Forget the belief; the next detections build a new one."""
         self.belief = None
+        self.hidden.reset()
 
     def perceive(self, evidence: Sequence[ObjectEvidence], rng: np.random.Generator
                  ) -> TrackedBelief | None:
@@ -73,6 +79,8 @@ class BeliefTracker:
         if self.belief is not None:
             return None
         particles = self.generator.generate(self.evidence, rng, self.joints)
+        self.hidden.reset()
+        self.hidden.add_view(particles[0])
         self.belief = TrackedBelief(particles, np.full(len(particles), 1.0 / len(particles)),
                                     short=len(particles) < self.generator.config.n_particles)
         return self.belief
@@ -100,6 +108,11 @@ class BeliefTracker:
         result = ParticleFilter(self.generator, camera, self.config).update(
             self.belief.particles, self.belief.weights, action, frame, self.evidence, rng,
             should_stop, on_progress)
-        self.belief = TrackedBelief(result.particles, result.weights, result.reinvigorated,
+        if action.kind == PICK and not frame.grasp_contact:
+            self.hidden.add_miss(action)
+        particles = self.hidden.refresh(result.particles,
+                                        any(e.looks_red for e in self.evidence), rng)
+        self.hidden.add_view(particles[0])
+        self.belief = TrackedBelief(particles, result.weights, result.reinvigorated,
                                     result.contradicted)
         return self.belief

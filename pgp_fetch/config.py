@@ -82,15 +82,16 @@ class FetchConfig:
     place_goal_half_extent: tuple[float, float] = (0.07, 0.07)
     """PLACE samples in the goal stay this close to its centre (the goal is +-0.1), and
     within goal_edge_margin of its edge."""
-    goal_edge_margin: float = 0.035
+    goal_edge_margin: float = 0.05
     """A release on the goal table keeps the held object's centre of mass at least this
     far (m) inside every edge of the table, in the sampler (centres are drawn within
     GOAL_SIZE / 2 - goal_edge_margin of the goal's centre) and in every release pose
     sampling.release_tip accepts (the executor's nudges and the learned guide's
     proposals go through it). The held object's pose in the cup is only the belief's
     estimate; a real grasp sits up to ~3 cm off, so the true centre of mass is released
-    that far from the planned one (docs/goal_places.md: 3 cm error + 5 mm, beyond which
-    released objects toppled off in the probe)."""
+    that far from the planned one. 0.035 (3 cm error + 5 mm) still lost two demo
+    episodes of round 3 to targets released 4 cm inside the edge; in the probe of
+    docs/goal_places.md 52 of 59 releases 3-5 cm inside stood and 69 of 72 beyond 5 cm."""
     place_yaw_range: float = 3.141592653589793
     """dyaw ~ U(-range, range)."""
     place_clearance: float = 0.005

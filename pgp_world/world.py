@@ -325,6 +325,12 @@ class World:
             )
         ]
 
+    def arm_touches(self, index: int) -> bool:
+        """Whether any link of the arm (the cup included) is within contact_margin of
+        object index now."""
+        return bool(p.getClosestPoints(self.robot, self._bodies[index], self.config.contact_margin,
+                                       physicsClientId=self.client))
+
     def cup_clearance(self, radius: float) -> float:
         """Distance (m) from the cup to the nearest object, or radius when none is within
         it: how far the cup can move before it could touch one."""

@@ -1,0 +1,190 @@
+"""Resample-move of the target nobody has seen yet.
+
+While no detection looks red the target is hidden, and each particle carries a guess of
+it (the generator draws one where scenes put targets, invisible to the camera). Nothing
+observes that guess except through absence: the target stood in none of the views so
+far, and no PICK that found nothing touched it. Resampling only copies survivors, so the
+guesses collapse: in demo seed 0 the 32 distinct guesses of the first belief were 17,
+9, 7, 6, 4, 3 and then 1 after seven blind PICKs, none within 4 cm of the true target,
+and the search valued a PICK of that one guess at Q 54 (docs/demo_evaluation.md).
+
+Given the rest of a particle, the hidden target's posterior is the generator's prior
+restricted to the poses consistent with every view and every miss, so redrawing it from
+that by rejection (a Gibbs move of one variable) leaves the filter's posterior as it is
+and restores the spread. A view is a state the camera saw (objects and arm as a particle
+of that moment had them; the occluders are localised, the hidden guess is replaced); a
+miss is the descent the arm made without touching anything (a contact test of every link
+along the swept joints). A particle whose draws
+all fail keeps its guess.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+from pgp_belief.generator import BeliefGenerator, draw_hidden_target, has_grasp
+from pgp_belief.visibility import sees_object
+from pgp_fetch import PICK, FetchAction, FetchState
+from pgp_fetch.config import FetchConfig
+from pgp_fetch.sampling import nearby_ik
+from pgp_fetch.transition import guard_depth
+from pgp_perception.geometry import CameraModel
+from pgp_world.fixtures import GOAL_CENTER
+from pgp_world.motion import densify
+from pgp_world.world import World
+
+
+@dataclass(frozen=True)
+class HiddenTargetConfig:
+    enabled: bool = True
+    draws: int = 100
+    """Prior draws tried per particle before it keeps its guess."""
+    max_views: int = 12
+    """Views kept (the newest); a view is added only when the scene moved."""
+    view_change: float = 0.005
+    """An object (m) or joint (rad) moved at least this much since the last view makes a
+    new one."""
+
+
+@dataclass(frozen=True)
+class Miss:
+    """A PICK that found nothing: the joints its guarded descent swept, from the approach
+    above the planned contact down to the guard depth below it, about 1 cm apart."""
+
+    sweep: np.ndarray
+
+
+def miss_of(world: World, action: FetchAction, config: FetchConfig) -> Miss:
+    """The descent a missed PICK made (as pgp_fetch.transition's guarded descent moves):
+    straight down from approach_distance above the contact to guard_depth below it."""
+    tip, orientation = world.tool_pose(action.joint_goal)
+    goal = np.asarray(action.joint_goal, dtype=float)
+    waypoints = []
+    for dz in (config.approach_distance, -guard_depth(tip, config)):
+        q = nearby_ik(world, tip + np.array([0.0, 0.0, dz]), orientation, goal) if dz else None
+        if q is not None:
+            waypoints.append(q)
+    path = np.stack([waypoints[0], goal, *waypoints[1:]]) if waypoints else goal[None]
+    return Miss(densify(path, config.follow_step / 2))
+
+
+def hidden_index(state: FetchState, goal_tolerance: float) -> int | None:
+    """The particle's hidden-target guess: its one target that is neither on the cup nor
+    on the goal table (None when there is not exactly one)."""
+    found = [i for i, o in enumerate(state.objects)
+             if o.is_target and i != state.held
+             and not all(abs(o.position[k] - GOAL_CENTER[k]) <= goal_tolerance for k in (0, 1))]
+    return found[0] if len(found) == 1 else None
+
+
+def with_object(state: FetchState, index: int, pose) -> FetchState:
+    objects = tuple(pose if i == index else o for i, o in enumerate(state.objects))
+    return FetchState(objects, state.held, state.joints)
+
+
+class HiddenTargetMove:
+    """Redraws particles' hidden-target guesses; remembers the views and the misses.
+    Uses (and moves) the generator's domain World, as the filter does."""
+
+    def __init__(self, generator: BeliefGenerator, config: HiddenTargetConfig | None = None
+                 ) -> None:
+        self.generator, self.domain = generator, generator.domain
+        self.config = config or HiddenTargetConfig()
+        self._camera = CameraModel.from_world_camera(generator.camera)
+        self.views: list[FetchState] = []
+        self.misses: list[Miss] = []
+
+    def reset(self) -> None:
+        self.views, self.misses = [], []
+
+    def add_miss(self, action: FetchAction) -> None:
+        """Remember a PICK that found nothing (call before refresh)."""
+        if action.kind != PICK:
+            return
+        self.misses.append(miss_of(self.domain.world, action, self.domain.config))
+
+    def add_view(self, state: FetchState) -> None:
+        """Remember what the camera saw, as one particle of the belief after the frame."""
+        if self.views and not self._moved(self.views[-1], state):
+            return
+        self.views = [*self.views, state][-self.config.max_views:]
+
+    def refresh(self, particles: Sequence[FetchState], target_seen: bool,
+                rng: np.random.Generator) -> list[FetchState]:
+        """particles with each hidden-target guess redrawn (target_seen: a detection looks
+        red, so nothing is hidden and particles come back as they are)."""
+        if not self.config.enabled or target_seen:
+            return list(particles)
+        tolerance = self.domain.world.config.goal_tolerance
+        out = []
+        for state in particles:
+            index = hidden_index(state, tolerance)
+            out.append(state if index is None else self._redraw(state, index, rng))
+        return out
+
+    # --- tests of one candidate --------------------------------------------------------------
+    def _redraw(self, state: FetchState, index: int, rng: np.random.Generator) -> FetchState:
+        for _ in range(self.config.draws):
+            candidate = with_object(state, index, draw_hidden_target(rng))
+            if self._consistent(candidate, index):
+                return candidate
+        return state
+
+    def _consistent(self, state: FetchState, index: int) -> bool:
+        domain, pose = self.domain, state.objects[index]
+        domain.show(state)
+        if self._collides(index) or not has_grasp(domain, index, pose, self.generator.config):
+            return False
+        if sees_object(domain.world, index, pose, self._camera):
+            return False
+        tolerance = domain.world.config.goal_tolerance
+        for view in self.views:
+            at = hidden_index(view, tolerance)
+            if at is None:
+                continue
+            domain.show(with_object(view, at, pose))
+            if sees_object(domain.world, at, pose, self._camera):
+                return False
+        domain.show(state)
+        return not self._touched(index)
+
+    def _collides(self, index: int) -> bool:
+        world = self.domain.world
+        fixtures = world.fixtures
+        body = world.object_ids[index]
+        others = [b for i, b in enumerate(world.object_ids) if i != index]
+        for other in [*others, *fixtures.walls.values(), *fixtures.shelves.values()]:
+            points = p.getClosestPoints(body, other, 0.0, physicsClientId=world.client)
+            if any(pt[8] < -self.generator.config.tolerance for pt in points):
+                return True
+        return False
+
+    def _touched(self, index: int) -> bool:
+        """Whether a missed PICK's descent would have met object index as shown: with the
+        cup (it would have grasped it) or another link (it would have pushed it over, a
+        failed state to the filter too). The arm is left at the last joints tried."""
+        world = self.domain.world
+        for miss in self.misses:
+            for q in miss.sweep:
+                world.set_joint_positions(q)
+                if world.arm_touches(index):
+                    return True
+        return False
+
+    def _moved(self, before: FetchState, after: FetchState) -> bool:
+        limit = self.config.view_change
+        if len(before.objects) != len(after.objects) or before.held != after.held:
+            return True
+        if np.max(np.abs(np.asarray(before.joints) - np.asarray(after.joints))) >= limit:
+            return True
+        tolerance = self.domain.world.config.goal_tolerance
+        guesses = {hidden_index(before, tolerance), hidden_index(after, tolerance)}
+        return any(float(np.linalg.norm(a.position - b.position)) >= limit
+                   or abs(math.remainder(a.yaw - b.yaw, 2 * math.pi)) >= limit
+                   for i, (a, b) in enumerate(zip(before.objects, after.objects, strict=True))
+                   if i not in guesses)
