@@ -8,9 +8,11 @@ from perception, unless the cup holds an object (perception cannot tell what it 
 episode ends on observed success, an unrecoverable failure, the horizon, or a cancel.
 Success is observed, not assumed: after a goal PLACE that ran, the loop takes a fresh
 frame of the goal camera (Robot.observe_goal) and declares success only if the check of
-pgp_executor.goal_check sees a target standing in the goal region; otherwise it says why
-and plans again (an object released on the table can tip over its edge, which neither the
-belief nor the robot's own camera, which does not see the goal table, can tell). The
+pgp_executor.goal_check sees a target standing in the goal region; otherwise it says why,
+rebuilds the belief from perception (the belief's target in the goal is refuted) and plans
+again (an object released on the table can tip over its edge, or a blind PICK can have
+lifted a box, which neither the belief nor the robot's own camera, which does not see the
+goal table, can tell). The
 belief's P(target in goal) is still reported with each step: the filter has no evidence
 at the goal table and can forget what was released on it (reinvigorating from
 perception), so the loop counts what it knows itself, that the object it released in the
@@ -347,8 +349,14 @@ class FetchLoop:
                 if check.seen:
                     return self._end(result, Outcome.SUCCESS,
                                      f"{check.reason}; belief P(target in goal) {p_goal:.2f}")
+                # The goal camera contradicts the belief (a released target fell off, or
+                # what was released was no target): a belief that keeps the target in the
+                # goal values every plan at 100 and wastes the steps left (demo round 3).
                 self.on_retry(f"no success claimed after the goal PLACE: {check.reason} "
-                              f"(belief P(target in goal) {p_goal:.2f}); planning again")
+                              f"(belief P(target in goal) {p_goal:.2f}); rebuilding the belief "
+                              "from perception and planning again")
+                if len(result.steps) < cfg.max_steps:
+                    belief = robot.initial_belief()
         return self._end(result, Outcome.HORIZON_REACHED, f"{cfg.max_steps} actions taken")
 
     def _check_goal(self, robot: Robot) -> GoalCheck:

@@ -260,17 +260,35 @@ class FallenTarget(ForgetfulBelief):
     """The belief is sure the target was released in the goal (it was held), but the
     goal camera sees it fallen to the floor."""
 
+    def __init__(self, held: int) -> None:
+        super().__init__(held)
+        self.beliefs_built = 0
+        self.planned_from: list[ParticleBelief] = []
+
+    def initial_belief(self) -> ParticleBelief:
+        self.beliefs_built += 1
+        return super().initial_belief()
+
+    def plan(self, belief, history, refused=()) -> PlanOutcome:
+        self.planned_from.append(belief)
+        return super().plan(belief, history, refused)
+
     def observe_goal(self) -> GoalView:
         return goal_frames()["fallen"]
 
 
 def test_a_place_the_belief_calls_a_success_is_none_when_the_goal_camera_sees_no_target():
     retries: list[str] = []
-    result = FetchLoop(LoopConfig(max_steps=2), on_retry=retries.append).run(FallenTarget(0))
+    robot = FallenTarget(0)
+    result = FetchLoop(LoopConfig(max_steps=2), on_retry=retries.append).run(robot)
     assert result.outcome is Outcome.HORIZON_REACHED, result.message
     assert result.steps[0].target_in_goal_probability == 1.0  # what the belief thought
     assert [c.seen for c in result.goal_checks] == [False, False]
     assert "nothing stands on the table" in retries[0] and "planning again" in retries[0]
+    # The refuted belief is not planned from again: it is rebuilt from perception.
+    assert "rebuilding the belief from perception" in retries[0]
+    assert robot.beliefs_built == 2  # the start, then after the check with a step left
+    assert robot.planned_from[1].particles[0].held == 0  # a fresh one (the updated had -1)
 
 
 class BlindGrasps(ForgetfulBelief):
