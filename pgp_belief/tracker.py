@@ -23,6 +23,7 @@ from pgp_belief.hidden_target import HiddenTargetConfig, HiddenTargetMove
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.particle_filter import FilterConfig, ObservedFrame, ParticleFilter, Progress
 from pgp_fetch import PICK, FetchAction, FetchState
+from pgp_fetch.scene import with_arm_at
 from pgp_perception.geometry import CameraModel
 from pgp_world.records import CameraIntrinsics
 
@@ -112,6 +113,9 @@ class BeliefTracker:
             self.hidden.add_miss(action)
         particles = self.hidden.refresh(result.particles,
                                         any(e.looks_red for e in self.evidence), rng)
+        if self.joints is not None:  # the Belief message's particles stand at these
+            world = self.generator.domain.world
+            particles = [with_arm_at(world, s, self.joints) for s in particles]
         self.hidden.add_view(particles[0])
         self.belief = TrackedBelief(particles, result.weights, result.reinvigorated,
                                     result.contradicted)

@@ -8,6 +8,7 @@ change (unknown-class particles may differ in class).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 
@@ -26,7 +27,7 @@ from pgp_world.objects import (
     Part,
     SceneObject,
 )
-from pgp_world.transforms import quaternion_to_matrix, yaw_quaternion
+from pgp_world.transforms import invert, pose_to_matrix, quaternion_to_matrix, yaw_quaternion
 from pgp_world.world import World
 
 _CLASSES = (TARGET_BOX, KNOWN_BOX, HAMMER, DRILL, DRIVER, *UNKNOWN_BOXES)
@@ -113,3 +114,24 @@ def state_from_world(world: World) -> FetchState:
         objects.append(ObjectPose(o.class_name, o.is_target, o.position.copy(),
                                   math.atan2(rotation[1, 0], rotation[0, 0]), o.size.copy()))
     return FetchState(tuple(objects), truth.held_object, world.joint_positions())
+
+
+def with_arm_at(world: World, state: FetchState, joints: np.ndarray) -> FetchState:
+    """state with the arm at joints and the held object carried along (its pose relative
+    to the suction tip kept; yaw only, as held objects hang upright). A particle ends its
+    simulated action with the arm where its own physics left it, the robot's arm is
+    elsewhere (a real cup that met a taller object than the particle's stopped higher),
+    and the planner puts every particle at the robot's joints: without this the held
+    object could sit inside the arm there (demo seed 9: 7 cm above the cup), and no PLACE
+    was feasible."""
+    joints = np.asarray(joints, dtype=float)
+    if state.held < 0:
+        return dataclasses.replace(state, joints=joints)
+    carry = pose_to_matrix(*world.tool_pose(joints)) @ invert(
+        pose_to_matrix(*world.tool_pose(state.joints)))
+    held = state.objects[state.held]
+    moved = carry @ pose_to_matrix(held.position, yaw_quaternion(held.yaw))
+    pose = ObjectPose(held.class_name, held.is_target, moved[:3, 3].copy(),
+                      math.atan2(moved[1, 0], moved[0, 0]), held.size)
+    objects = tuple(pose if i == state.held else o for i, o in enumerate(state.objects))
+    return dataclasses.replace(state, objects=objects, joints=joints, cloud=None)

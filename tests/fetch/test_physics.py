@@ -11,6 +11,7 @@ import pytest
 
 from pgp_fetch import PICK, PLACE, FetchAction, FetchConfig, FetchDomain, FetchState
 from pgp_fetch.sampling import DOWN, realise_place
+from pgp_fetch.scene import with_arm_at
 from pgp_fetch.transition import guard_depth
 from pgp_planner.pomcpow.hooks import RolloutEvaluator
 from pgp_planner.pomcpow.rng import FastRng
@@ -205,3 +206,29 @@ def test_the_fast_rollout_returns_what_the_recorded_rollout_does(domain: FetchDo
         recorded, trace = hook.rollout(true_start, 4, FastRng(seed), record=True)
         assert fast == recorded and success == trace.success
         assert all(not a.transit_planned for a in trace.actions if a.feasible)
+
+
+def test_a_held_object_moves_with_the_arm_to_the_robots_joints(domain: FetchDomain,
+                                                                true_start: FetchState) -> None:
+    """A particle's PICK left its arm where its physics did; at the robot's joints (7 cm
+    higher here, as when the real cup stopped on a taller object) the held target keeps
+    its pose relative to the cup, and a goal PLACE is feasible from there."""
+    rng = FastRng(3)
+    pick = domain.sample_pick(true_start, rng, 0)
+    held, *_ = domain.step(true_start, pick, rng)
+    assert held.held == 0
+    world = domain.world
+    tip, orientation = world.tool_pose(held.joints)
+    higher = world.inverse_kinematics(tip + np.array([0.0, 0.0, 0.07]), orientation,
+                                      seed=held.joints)
+    assert higher is not None
+    moved = with_arm_at(world, held, higher)
+    np.testing.assert_allclose(moved.joints, higher)
+    offset = moved.objects[0].position - world.tool_pose(higher)[0]
+    np.testing.assert_allclose(offset, held.objects[0].position - tip, atol=1e-6)
+    assert moved.objects[1:] == held.objects[1:] and moved.held == 0
+    assert with_arm_at(world, true_start, higher).objects == true_start.objects
+    domain.show(moved)
+    goal = np.array([*GOAL_CENTER, GOAL_TOP + held.objects[0].size[2] / 2
+                     + domain.config.place_drop])
+    assert realise_place(world, domain.planner, moved, goal, 0.0, domain.config, 0) is not None
