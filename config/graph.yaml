@@ -42,7 +42,10 @@ nodes:
     module: sim_bridge.node
     parameters:
       seed: 0
-      camera_rate_hz: 5.0
+      # 2 Hz, not 5: each 320x240 frame costs ~35 ms of render plus its publication and
+      # every subscriber's wake-up (sim_bridge took half a core at 5 Hz, py-spy); the
+      # perception node reads 1 Hz and the bag records 1 Hz of it
+      camera_rate_hz: 2.0
       # /clock and joint states at 25 Hz, not 100 / 50: every message wakes each
       # subscriber's Python executor, and at those rates the idle graph took 1.6 of the
       # 2 cores (scripts/benchmark_idle_graph.py; the planner's search gets what is left)

@@ -29,7 +29,7 @@ import pybullet as p
 
 from pgp_belief.generator import BeliefGenerator, draw_hidden_target, has_grasp
 from pgp_belief.visibility import sees_object
-from pgp_fetch import PICK, FetchAction, FetchState
+from pgp_fetch import PICK, FetchAction, FetchState, ObjectPose
 from pgp_fetch.config import FetchConfig
 from pgp_fetch.sampling import nearby_ik
 from pgp_fetch.transition import guard_depth
@@ -42,21 +42,29 @@ from pgp_world.world import World
 @dataclass(frozen=True)
 class HiddenTargetConfig:
     enabled: bool = True
-    draws: int = 100
+    draws: int = 60
     """Prior draws tried per particle before it keeps its guess."""
     max_views: int = 12
     """Views kept (the newest); a view is added only when the scene moved."""
     view_change: float = 0.005
-    """An object (m) or joint (rad) moved at least this much since the last view makes a
-    new one."""
+    """An object moved at least this far (m, or rad of yaw) since the last view makes a
+    new one; the arm alone does not (it rests clear of the shelf between actions, and
+    a view per blind PICK made each update slower than the last: 4 s to 43 s over demo
+    validation seed 100)."""
+    arm_reach: float = 0.12
+    """A miss is tested against a guess only when the guess comes this close (m, in xy,
+    plus the guess's half diagonal) to its contact: the links near the cup."""
 
 
 @dataclass(frozen=True)
 class Miss:
     """A PICK that found nothing: the joints its guarded descent swept, from the approach
-    above the planned contact down to the guard depth below it, about 1 cm apart."""
+    above the planned contact down to the guard depth below it (2 follow_steps apart,
+    about 2 cm of cup travel: less than the cup's length, so the cup's positions overlap),
+    and the contact's xy."""
 
     sweep: np.ndarray
+    xy: np.ndarray
 
 
 def miss_of(world: World, action: FetchAction, config: FetchConfig) -> Miss:
@@ -70,7 +78,7 @@ def miss_of(world: World, action: FetchAction, config: FetchConfig) -> Miss:
         if q is not None:
             waypoints.append(q)
     path = np.stack([waypoints[0], goal, *waypoints[1:]]) if waypoints else goal[None]
-    return Miss(densify(path, config.follow_step / 2))
+    return Miss(densify(path, 2 * config.follow_step), tip[:2].copy())
 
 
 def hidden_index(state: FetchState, goal_tolerance: float) -> int | None:
@@ -151,7 +159,7 @@ class HiddenTargetMove:
             if sees_object(domain.world, at, pose, self._camera):
                 return False
         domain.show(state)
-        return not self._touched(index)
+        return not self._touched(index, pose)
 
     def _collides(self, index: int) -> bool:
         world = self.domain.world
@@ -164,12 +172,15 @@ class HiddenTargetMove:
                 return True
         return False
 
-    def _touched(self, index: int) -> bool:
-        """Whether a missed PICK's descent would have met object index as shown: with the
-        cup (it would have grasped it) or another link (it would have pushed it over, a
-        failed state to the filter too). The arm is left at the last joints tried."""
+    def _touched(self, index: int, pose: ObjectPose) -> bool:
+        """Whether a missed PICK's descent would have met object index (shown at pose):
+        with the cup (it would have grasped it) or another link (it would have pushed it
+        over, a failed state to the filter too). The arm is left at the last joints tried."""
         world = self.domain.world
+        reach = self.config.arm_reach + float(np.linalg.norm(pose.size[:2])) / 2
         for miss in self.misses:
+            if np.linalg.norm(pose.position[:2] - miss.xy) > reach:
+                continue
             for q in miss.sweep:
                 world.set_joint_positions(q)
                 if world.arm_touches(index):
@@ -179,8 +190,6 @@ class HiddenTargetMove:
     def _moved(self, before: FetchState, after: FetchState) -> bool:
         limit = self.config.view_change
         if len(before.objects) != len(after.objects) or before.held != after.held:
-            return True
-        if np.max(np.abs(np.asarray(before.joints) - np.asarray(after.joints))) >= limit:
             return True
         tolerance = self.domain.world.config.goal_tolerance
         guesses = {hidden_index(before, tolerance), hidden_index(after, tolerance)}

@@ -54,8 +54,8 @@ class MotionError(Exception):
 class MotionTiming:
     """Speeds of the executed motion (the planner's physics does not need them)."""
 
-    max_joint_speed: float = 0.8
-    """rad/s of the fastest joint on the transfer path."""
+    max_joint_speed: float = 1.2
+    """rad/s of the fastest joint on the transfer path (a UR5e's limit is 3.14)."""
     contact_speed: float = 0.25
     """rad/s on the final descent and the lift, slow enough for the suction cup."""
     probe_step: float = 0.01

@@ -127,7 +127,12 @@ def test_a_view_is_added_only_when_the_scene_moved(setting):
         *particles[0].objects[:index], particles[1].objects[index]))
     move.add_view(other_guess)  # the same boxes and arm: the same view
     assert move.views == [particles[0]]
-    moved = dataclasses.replace(particles[0], joints=particles[0].joints + 0.1)
+    move.add_view(dataclasses.replace(particles[0], joints=particles[0].joints + 0.1))
+    assert move.views == [particles[0]]  # the arm alone moved: it rests clear of the shelf
+    box = particles[0].objects[0]
+    moved = dataclasses.replace(particles[0], objects=(
+        dataclasses.replace(box, position=box.position + np.array([0.0, 0.02, 0.0])),
+        *particles[0].objects[1:]))
     move.add_view(moved)
     assert move.views == [particles[0], moved]
     move.reset()
