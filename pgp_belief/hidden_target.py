@@ -29,14 +29,9 @@ import pybullet as p
 
 from pgp_belief.generator import BeliefGenerator, draw_hidden_target, has_grasp
 from pgp_belief.visibility import sees_object
-from pgp_fetch import PICK, FetchAction, FetchState, ObjectPose
-from pgp_fetch.config import FetchConfig
-from pgp_fetch.sampling import nearby_ik
-from pgp_fetch.transition import guard_depth
+from pgp_fetch import PICK, FetchAction, FetchDomain, FetchState, ObjectPose
 from pgp_perception.geometry import CameraModel
 from pgp_world.fixtures import GOAL_CENTER
-from pgp_world.motion import densify
-from pgp_world.world import World
 
 
 @dataclass(frozen=True)
@@ -67,18 +62,10 @@ class Miss:
     xy: np.ndarray
 
 
-def miss_of(world: World, action: FetchAction, config: FetchConfig) -> Miss:
-    """The descent a missed PICK made (as pgp_fetch.transition's guarded descent moves):
-    straight down from approach_distance above the contact to guard_depth below it."""
-    tip, orientation = world.tool_pose(action.joint_goal)
-    goal = np.asarray(action.joint_goal, dtype=float)
-    waypoints = []
-    for dz in (config.approach_distance, -guard_depth(tip, config)):
-        q = nearby_ik(world, tip + np.array([0.0, 0.0, dz]), orientation, goal) if dz else None
-        if q is not None:
-            waypoints.append(q)
-    path = np.stack([waypoints[0], goal, *waypoints[1:]]) if waypoints else goal[None]
-    return Miss(densify(path, 2 * config.follow_step), tip[:2].copy())
+def miss_of(domain: FetchDomain, action: FetchAction) -> Miss:
+    """The descent a missed PICK made (FetchDomain.descent_sweep)."""
+    sweep = domain.descent_sweep(action.joint_goal, 2 * domain.config.follow_step)
+    return Miss(sweep, domain.world.tool_pose(action.joint_goal)[0][:2].copy())
 
 
 def hidden_index(state: FetchState, goal_tolerance: float) -> int | None:
@@ -114,7 +101,7 @@ class HiddenTargetMove:
         """Remember a PICK that found nothing (call before refresh)."""
         if action.kind != PICK:
             return
-        self.misses.append(miss_of(self.domain.world, action, self.domain.config))
+        self.misses.append(miss_of(self.domain, action))
 
     def add_view(self, state: FetchState) -> None:
         """Remember what the camera saw, as one particle of the belief after the frame."""

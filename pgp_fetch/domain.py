@@ -24,6 +24,7 @@ from pgp_fetch.sampling import (
     contact_on_top,
     held_tip_offset,
     infeasible_action,
+    nearby_ik,
     realise_pick,
     realise_place,
     release_tip,
@@ -37,7 +38,7 @@ from pgp_planner.pomcpow.domain import ParticleBelief
 from pgp_planner.pomcpow.interrupt import checkpoint, stop_requested
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world.config import WorldConfig
-from pgp_world.motion import MotionPlanner
+from pgp_world.motion import MotionPlanner, densify
 from pgp_world.world import World
 
 
@@ -201,6 +202,21 @@ class FetchDomain:
     def guard_depth(self, contact: np.ndarray) -> float:
         """How far (m) below a planned PICK contact a guarded descent may go."""
         return guard_depth(contact, self.config)
+
+    def descent_sweep(self, joint_goal: np.ndarray, step: float) -> np.ndarray:
+        """(K, 6) joints a PICK at joint_goal sweeps when it finds nothing: straight down
+        from approach_distance above the contact to guard_depth below it, at most step
+        (rad) apart (the path of transition's guarded descent)."""
+        world, config = self.world, self.config
+        tip, orientation = world.tool_pose(joint_goal)
+        goal = np.asarray(joint_goal, dtype=float)
+        above = nearby_ik(world, tip + np.array([0.0, 0.0, config.approach_distance]),
+                          orientation, goal)
+        depth = guard_depth(tip, config)
+        below = nearby_ik(world, tip - np.array([0.0, 0.0, depth]), orientation, goal) \
+            if depth > 0 else None
+        path = [q for q in (above, goal, below) if q is not None]
+        return densify(np.stack(path), step)
 
     def path_collides(self, path: np.ndarray, allowed: Sequence[int] = ()) -> bool:
         """Whether the joint path hits anything but the objects (indices) in allowed."""
