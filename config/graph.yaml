@@ -80,6 +80,10 @@ nodes:
       model_pgp: models/fetch/pgp_unknown
       model_sf_pgp: models/fetch/sf_pgp_unknown
       model_igp: models/fetch/igp_unknown
+      # Guided leaves valued half by V~, half by a random rollout (AlphaGo's mix): alone,
+      # V~ put a held box at -2 and the demo probed blindly for the hidden target until
+      # the horizon (docs/demo_evaluation.md, round 4)
+      rollout_mix: 0.5
   - name: pgp_executor
     module: pgp_executor.node
     nice: 5

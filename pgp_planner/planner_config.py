@@ -43,6 +43,11 @@ class PlannerConfig:
     validation scenes) takes them literally and falls back to the random sampler where
     they miss."""
 
+    rollout_mix: float = 0.0
+    """Guided searches: share of a leaf's value taken from a rollout of the random policy
+    (pomcpow.hooks.MixedEvaluator), the rest from V~; 0 is the paper's PGP (the learning
+    evaluations' setting), the demo graph sets it (docs/demo_evaluation.md, round 4)."""
+
     goal_place_first: bool = True
     """Guided searches: the first action proposed at a belief node where the cup holds a
     target is a PLACE in the goal region (fetch_guide.GoalPlaceFirst); the unguided
@@ -51,6 +56,8 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.prior_fraction <= 1.0:
             raise ValueError("prior_fraction must be in [0, 1]")
+        if not 0.0 <= self.rollout_mix <= 1.0:
+            raise ValueError("rollout_mix must be in [0, 1]")
         if self.check_every < 1 or self.max_simulations < 1:
             raise ValueError("check_every and max_simulations must be >= 1")
         if self.final_selection not in ("q", "visits"):

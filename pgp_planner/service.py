@@ -28,7 +28,7 @@ from pgp_planner.plan_request import (
 )
 from pgp_planner.planner_config import PlannerConfig, check_method
 from pgp_planner.pomcpow import POMCPOW, ROOT, RandomProposal, SearchResult, SearchTree
-from pgp_planner.pomcpow.hooks import ActionProposal
+from pgp_planner.pomcpow.hooks import ActionProposal, MixedEvaluator, RolloutEvaluator
 from pgp_planner.refused import AvoidRefused
 
 
@@ -122,7 +122,9 @@ class FetchPlanner:
                 guide, request.method, len(request.history), options.max_depth))
             proposal = GoalPlaceFirst(self.domain, guide) if self.config.goal_place_first \
                 else guide
-            hooks = {"proposal": proposal, "evaluator": guide}
+            evaluator = guide if not self.config.rollout_mix else MixedEvaluator(
+                guide, RolloutEvaluator(self.domain, options.discount), self.config.rollout_mix)
+            hooks = {"proposal": proposal, "evaluator": evaluator}
         if request.refused:
             hooks["proposal"] = AvoidRefused(proposal, request.refused)
         return POMCPOW(self.domain, options, **hooks).search(

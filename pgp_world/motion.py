@@ -37,6 +37,14 @@ class MotionConfig:
     """RRTConnect time limit per query."""
     simplify: bool = True
     """Shortcut the RRTConnect path (fewer waypoints, shorter motions)."""
+    start_jiggle: float = 0.05
+    """A start in collision is replaced by a free configuration at most this far (rad,
+    per joint) away, as MoveIt's FixStartStateCollision adapter does, and the path runs
+    from the start through it (0: a start in collision has no path). The robot stands
+    at its start, so the collision is the scene estimate's: after a grasp the belief's
+    held object can overlap a box by millimetres (demo validation seed 106: 3 mm), and
+    every motion from there was refused."""
+    start_jiggle_attempts: int = 50
 
 
 def densify(path: np.ndarray, step: float) -> np.ndarray:
@@ -140,10 +148,14 @@ class MotionPlanner:
         """
         start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
         self._allowed = tuple(allowed)
-        if self.checker.collides(start, self._allowed) or self.checker.collides(
-            goal, self._allowed
-        ):
+        if self.checker.collides(goal, self._allowed):
             return None
+        if self.checker.collides(start, self._allowed):
+            free = self._free_start(start, seed)
+            if free is None:
+                return None
+            path = self.plan(free, goal, seed, allowed, via)
+            return None if path is None else np.vstack([start[None], path])
         straight = np.stack([start, goal])
         if not self.checker.path_collides(straight, self._allowed):
             return straight
@@ -152,6 +164,18 @@ class MotionPlanner:
             if not self.checker.path_collides(path, self._allowed):
                 return path
         return self._rrt_connect(start, goal, seed)
+
+    def _free_start(self, start: np.ndarray, seed: int) -> np.ndarray | None:
+        """A collision-free configuration within start_jiggle of start, or None."""
+        jiggle = self.config.start_jiggle
+        if jiggle <= 0.0:
+            return None
+        rng = np.random.default_rng(seed)
+        for _ in range(self.config.start_jiggle_attempts):
+            q = start + rng.uniform(-jiggle, jiggle, start.shape)
+            if not self.checker.collides(q, self._allowed):
+                return q
+        return None
 
     def _rrt_connect(self, start: np.ndarray, goal: np.ndarray, seed: int) -> np.ndarray | None:
         level = ou.getLogLevel()

@@ -83,6 +83,30 @@ class FastReturn(Protocol):
         ...
 
 
+class MixedEvaluator:
+    """A leaf value mixed from a learned V~ and a rollout: (1 - mix) * V~ + mix * rollout,
+    as AlphaGo mixed its value network with fast rollouts. A value network trained on few
+    trees can be confidently wrong about a kind of state it rarely saw end well (the fetch
+    demo's V~ put a held box at -2 while rollouts from there fetched the revealed target);
+    the rollout's own return corrects it where the network is blind."""
+
+    returns_q = False
+
+    def __init__(self, learned: LeafEvaluator, rollout: LeafEvaluator, mix: float) -> None:
+        if not 0.0 <= mix <= 1.0:
+            raise ValueError("mix must be in [0, 1]")
+        if learned.returns_q or rollout.returns_q:
+            raise ValueError("both evaluators must return V~ (returns_q False)")
+        self.learned, self.rollout, self.mix = learned, rollout, mix
+
+    def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
+                 rng: FastRng) -> LeafEvaluation:
+        learned = np.asarray(self.learned.evaluate(tree, leaves, rng).values, dtype=float)
+        rolled = self.rollout.evaluate(tree, leaves, rng)
+        values = (1.0 - self.mix) * learned + self.mix * np.asarray(rolled.values, float)
+        return LeafEvaluation(values, rolled.rollouts)
+
+
 class RandomProposal:
     """The unguided proposal: the domain's random action sampler."""
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -152,5 +154,40 @@ def test_a_transit_the_straight_move_cannot_make_goes_over_the_tops_not_through_
         assert path is not None and len(path) > 2 and not calls
         assert not planner.checker.path_collides(path)
         assert np.allclose(path[0], held.joints) and np.allclose(path[-1], goal)
+    finally:
+        domain.close()
+
+
+def test_a_start_the_estimate_puts_in_collision_is_left_through_a_free_one_nearby(
+        true_start: FetchState) -> None:
+    """The held target overlapping a box's top by millimetres at the robot's joints (the
+    belief's estimate of the held pose, not the robot): the path leaves the start through
+    a free configuration within start_jiggle, as MoveIt's FixStartStateCollision does;
+    with no jiggle allowed there is no path."""
+    domain = FetchDomain()
+    try:
+        world, planner = domain.world, domain.planner
+        rng = FastRng(2)
+        pick = domain.sample_pick(true_start, rng, 0)
+        held, *_ = domain.step(true_start, pick, rng)
+        box = held.objects[1]
+        target = held.objects[0]
+        top = box.position[2] + box.size[2] / 2
+        sunk = np.array([box.position[0] + box.size[0] / 2 + target.size[0] / 2 - 0.01,
+                         box.position[1], top + target.size[2] / 2 - 0.003])
+        tip = sunk + (world.tool_pose(held.joints)[0] - target.position)
+        start = world.inverse_kinematics(tip, world.tool_pose(held.joints)[1], seed=held.joints)
+        assert start is not None
+        state = FetchState((dataclasses.replace(target, position=sunk), *held.objects[1:]),
+                           0, start)
+        domain.show(state)
+        assert planner.checker.collides(start)
+        goal = held.joints
+        path = planner.plan(start, goal, 0)
+        assert path is not None and np.allclose(path[0], start) and np.allclose(path[-1], goal)
+        assert np.max(np.abs(path[1] - start)) <= planner.config.start_jiggle
+        assert not planner.checker.path_collides(path[1:])
+        planner.config = dataclasses.replace(planner.config, start_jiggle=0.0)
+        assert planner.plan(start, goal, 0) is None
     finally:
         domain.close()

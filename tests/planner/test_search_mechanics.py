@@ -20,6 +20,7 @@ from pgp_planner.pomcpow import (
     POMCPOWOptions,
     SearchStoppedError,
 )
+from pgp_planner.pomcpow.hooks import MixedEvaluator
 from tests.planner.planner_toys import (
     BernoulliBandit,
     ConstantEvaluator,
@@ -294,3 +295,18 @@ def test_an_independent_proposal_particle_removes_the_first_visit_bias(proposal_
 def test_unknown_proposal_particle_is_rejected():
     with pytest.raises(ValueError, match="proposal_particle"):
         POMCPOWOptions(proposal_particle="any")
+
+
+def test_a_mixed_evaluator_backs_up_the_weighted_sum_of_its_two_values():
+    # As above, every leaf is one step below the root: r + gamma * ((1 - m) V1 + m V2).
+    learned, rollout = ConstantEvaluator(5.0), ConstantEvaluator(-3.0)
+    options = POMCPOWOptions(num_simulations=32, discount=0.9, k_observation=100.0)
+    mixed = MixedEvaluator(learned, rollout, 0.25)
+    result = POMCPOW(_far_goal_room(), options, evaluator=mixed).search(_belief())
+    for child in result.root_children:
+        assert child.q == pytest.approx(-1.0 + 0.9 * (0.75 * 5.0 + 0.25 * -3.0))
+    assert learned.batches == rollout.batches and sum(learned.batches) == 32
+    with pytest.raises(ValueError):
+        MixedEvaluator(learned, rollout, 1.5)
+    with pytest.raises(ValueError):
+        MixedEvaluator(ConstantEvaluator(1.0, returns_q=True), rollout, 0.5)
