@@ -10,12 +10,12 @@ and the search valued a PICK of that one guess at Q 54 (docs/demo_evaluation.md)
 
 Given the rest of a particle, the hidden target's posterior is the generator's prior
 restricted to the poses consistent with every view and every miss, so redrawing it from
-that by rejection (a Gibbs move of one variable) leaves the filter's posterior as it is
-and restores the spread. A view is a state the camera saw (objects and arm as a particle
-of that moment had them; the occluders are localised, the hidden guess is replaced); a
-miss is the descent the arm made without touching anything (a contact test of every link
-along the swept joints). A particle whose draws
-all fail keeps its guess.
+that (prior draws by rejection, then random-walk Metropolis steps: a Gibbs move of one
+variable) leaves the filter's posterior as it is and restores the spread. A view is a
+state the camera saw (objects and arm as a particle of that moment had them; the
+occluders are localised, the hidden guess is replaced); a miss is the descent the arm
+made without touching anything (a contact test of every link along the swept joints). A
+particle whose draws and steps all fail keeps its guess.
 """
 
 from __future__ import annotations
@@ -27,18 +27,33 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from pgp_belief.generator import BeliefGenerator, draw_hidden_target, has_grasp
+from pgp_belief.generator import BeliefGenerator, draw_hidden_target, has_grasp, object_pose
 from pgp_belief.visibility import sees_object
 from pgp_fetch import PICK, FetchAction, FetchDomain, FetchState, ObjectPose
+from pgp_fetch.scene import object_class
+from pgp_perception.classes import TARGET_CLASSES, index_of_world_class
 from pgp_perception.geometry import CameraModel
 from pgp_world.fixtures import GOAL_CENTER
+from pgp_world.scene_generation import TARGET_REGION
 
 
 @dataclass(frozen=True)
 class HiddenTargetConfig:
     enabled: bool = True
-    draws: int = 60
-    """Prior draws tried per particle before it keeps its guess."""
+    draws: int = 6
+    """Independent prior draws tried per particle (they jump between hiding places) ..."""
+    walk_steps: int = 6
+    """... then random-walk Metropolis steps from the particle's guess (or the accepted
+    draw): a step to a consistent pose is accepted, else the guess stays. The prior is
+    uniform on its support, the walk symmetric, so the posterior is kept; where few
+    hiding places are left (after a box moved, a guess must hide in every view) prior
+    draws alone mostly fail, and 60 of them per particle made an update take 16 s."""
+    walk_xy: float = 0.03
+    """Standard deviation (m) of a walk step's move in x and y ..."""
+    walk_yaw: float = 0.5
+    """... and of its yaw change (rad) ..."""
+    walk_class_switch: float = 0.2
+    """... and the probability that it redraws the class (uniform over the tools)."""
     max_views: int = 12
     """Views kept (the newest); a view is added only when the scene moved."""
     view_change: float = 0.005
@@ -127,8 +142,27 @@ class HiddenTargetMove:
         for _ in range(self.config.draws):
             candidate = with_object(state, index, draw_hidden_target(rng))
             if self._consistent(candidate, index):
-                return candidate
+                state = candidate
+                break
+        for _ in range(self.config.walk_steps):
+            pose = self._walk(state.objects[index], rng)
+            if pose is None:
+                continue
+            candidate = with_object(state, index, pose)
+            if self._consistent(candidate, index):
+                state = candidate
         return state
+
+    def _walk(self, pose: ObjectPose, rng: np.random.Generator) -> ObjectPose | None:
+        """A symmetric random-walk proposal from pose; None outside the prior's support."""
+        cfg, region = self.config, TARGET_REGION
+        xy = pose.position[:2] + rng.normal(0.0, cfg.walk_xy, 2)
+        if np.any(np.abs(xy - np.asarray(region.center)) > np.asarray(region.half_extent)):
+            return None
+        index = index_of_world_class(object_class(pose.class_name, pose.size))
+        if rng.random() < cfg.walk_class_switch:
+            index = int(rng.choice(TARGET_CLASSES))
+        return object_pose(index, np.array([*xy, 0.0]), pose.yaw + rng.normal(0.0, cfg.walk_yaw))
 
     def _consistent(self, state: FetchState, index: int) -> bool:
         domain, pose = self.domain, state.objects[index]
