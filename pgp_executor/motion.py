@@ -54,8 +54,11 @@ class MotionError(Exception):
 class MotionTiming:
     """Speeds of the executed motion (the planner's physics does not need them)."""
 
-    max_joint_speed: float = 1.2
-    """rad/s of the fastest joint on the transfer path (a UR5e's limit is 3.14)."""
+    max_joint_speed: float = 0.8
+    """rad/s of the fastest joint on the transfer path. 1.2 was tried for round 4 of the
+    demo evaluation: on test seed 1 a transit swept all three objects off their places
+    (one to the floor) and the episode claimed a success the ground truth denied, so the
+    batch was stopped and the speed put back (docs/demo_evaluation.md)."""
     contact_speed: float = 0.25
     """rad/s on the final descent and the lift, slow enough for the suction cup."""
     probe_step: float = 0.01
