@@ -28,7 +28,7 @@ from pgp_perception.geometry import CameraModel
 from pgp_world.config import CameraConfig
 from pgp_world.fixtures import SHELF_TOP
 from pgp_world.scene_generation import TARGET_REGION
-from pgp_world.world import REST_POSITIONS
+from pgp_world.world import REST_POSITIONS, World
 
 
 class BeliefGenerationError(RuntimeError):
@@ -85,24 +85,34 @@ def shown_particle_violations(domain: FetchDomain, state: FetchState,
                               looks_red: Sequence[bool | None],
                               config: GeneratorConfig) -> list[str]:
     """check_particle for a state the domain's World already shows."""
-    world, client = domain.world, domain.world.client
+    world = domain.world
     reasons = []
     for i, (o, red) in enumerate(zip(state.objects, looks_red, strict=True)):
         if red is not None and o.is_target != red:
             reasons.append(f"object {i}: {'target' if o.is_target else 'box'} class on a "
                            f"{'red' if red else 'green'} object")
     bodies = world.object_ids
-    fixtures = world.fixtures
-    statics = [*fixtures.walls.values(), *fixtures.shelves.values()]
     for i, a in enumerate(bodies):
-        for b in [*bodies[i + 1:], *statics]:
-            points = p.getClosestPoints(a, b, 0.0, physicsClientId=client)
-            if any(pt[8] < -config.tolerance for pt in points):
-                reasons.append(f"object {i} collides with body {b}")
+        for b in penetrated(world, a, [*bodies[i + 1:], *static_bodies(world)],
+                            config.tolerance):
+            reasons.append(f"object {i} collides with body {b}")
     for i, o in enumerate(state.objects):
         if not has_grasp(domain, i, o, config):
             reasons.append(f"object {i}: no top-face suction grasp")
     return reasons
+
+
+def static_bodies(world: World) -> list[int]:
+    """The cabinet's walls and shelves."""
+    return [*world.fixtures.walls.values(), *world.fixtures.shelves.values()]
+
+
+def penetrated(world: World, body: int, others: Sequence[int], tolerance: float
+               ) -> list[int]:
+    """Those of others that body penetrates by more than tolerance (m) as shown."""
+    return [b for b in others
+            if any(pt[8] < -tolerance
+                   for pt in p.getClosestPoints(body, b, 0.0, physicsClientId=world.client))]
 
 
 def has_grasp(domain: FetchDomain, index: int, pose: ObjectPose,

@@ -20,20 +20,27 @@ particle whose draws and steps all fail keeps its guess.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
-from pgp_belief.generator import BeliefGenerator, draw_hidden_target, has_grasp, object_pose
+from pgp_belief.generator import (
+    BeliefGenerator,
+    draw_hidden_target,
+    has_grasp,
+    object_pose,
+    penetrated,
+    static_bodies,
+)
 from pgp_belief.visibility import sees_object
 from pgp_fetch import PICK, FetchAction, FetchDomain, FetchState, ObjectPose
 from pgp_fetch.scene import object_class
 from pgp_perception.classes import TARGET_CLASSES, index_of_world_class
 from pgp_perception.geometry import CameraModel
-from pgp_world.fixtures import GOAL_CENTER
+from pgp_world.fixtures import in_goal_square
 from pgp_world.scene_generation import TARGET_REGION
 
 
@@ -87,14 +94,14 @@ def hidden_index(state: FetchState, goal_tolerance: float) -> int | None:
     """The particle's hidden-target guess: its one target that is neither on the cup nor
     on the goal table (None when there is not exactly one)."""
     found = [i for i, o in enumerate(state.objects)
-             if o.is_target and i != state.held
-             and not all(abs(o.position[k] - GOAL_CENTER[k]) <= goal_tolerance for k in (0, 1))]
+             if o.is_target and i != state.held and not in_goal_square(o.position, goal_tolerance)]
     return found[0] if len(found) == 1 else None
 
 
-def with_object(state: FetchState, index: int, pose) -> FetchState:
+def with_object(state: FetchState, index: int, pose: ObjectPose) -> FetchState:
+    """state with object index at pose (its cached cloud dropped)."""
     objects = tuple(pose if i == index else o for i, o in enumerate(state.objects))
-    return FetchState(objects, state.held, state.joints)
+    return dataclasses.replace(state, objects=objects, cloud=None)
 
 
 class HiddenTargetMove:
@@ -184,14 +191,10 @@ class HiddenTargetMove:
 
     def _collides(self, index: int) -> bool:
         world = self.domain.world
-        fixtures = world.fixtures
         body = world.object_ids[index]
-        others = [b for i, b in enumerate(world.object_ids) if i != index]
-        for other in [*others, *fixtures.walls.values(), *fixtures.shelves.values()]:
-            points = p.getClosestPoints(body, other, 0.0, physicsClientId=world.client)
-            if any(pt[8] < -self.generator.config.tolerance for pt in points):
-                return True
-        return False
+        others = [b for b in world.object_ids if b != body]
+        return bool(penetrated(world, body, [*others, *static_bodies(world)],
+                               self.generator.config.tolerance))
 
     def _touched(self, index: int, pose: ObjectPose) -> bool:
         """Whether a missed PICK's descent would have met object index (shown at pose):

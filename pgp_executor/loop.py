@@ -12,8 +12,8 @@ pgp_executor.goal_check sees a target standing in the goal region; otherwise it 
 rebuilds the belief from perception (the belief's target in the goal is refuted) and plans
 again (an object released on the table can tip over its edge, or a blind PICK can have
 lifted a box, which neither the belief nor the robot's own camera, which does not see the
-goal table, can tell). The
-belief's P(target in goal) is still reported with each step: the filter has no evidence
+goal table, can tell). The belief's P(target in goal) is still reported with each step:
+the filter has no evidence
 at the goal table and can forget what was released on it (reinvigorating from
 perception), so the loop counts what it knows itself, that the object it released in the
 goal was a target with the pre-PLACE belief's mass on that.

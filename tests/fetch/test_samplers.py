@@ -126,6 +126,13 @@ def test_goal_only_places_reach_the_goal_table(true_start: FetchState) -> None:
         domain.close()
 
 
+def _holding_the_target(domain: FetchDomain, start: FetchState) -> FetchState:
+    """start after a sampled PICK of the target (object 0), by the domain's physics."""
+    rng = FastRng(2)
+    held, *_ = domain.step(start, domain.sample_pick(start, rng, 0), rng)
+    return held
+
+
 def test_a_transit_the_straight_move_cannot_make_goes_over_the_tops_not_through_rrt(
         true_start: FetchState) -> None:
     """The target, held behind the two boxes at the approach height, carried straight to
@@ -135,9 +142,7 @@ def test_a_transit_the_straight_move_cannot_make_goes_over_the_tops_not_through_
     domain = FetchDomain()
     try:
         world, planner = domain.world, domain.planner
-        rng = FastRng(2)
-        pick = domain.sample_pick(true_start, rng, 0)
-        held, *_ = domain.step(true_start, pick, rng)
+        held = _holding_the_target(domain, true_start)
         domain.show(held)
         tip, orientation = world.tool_pose(held.joints)
         other = held.objects[1].position
@@ -167,9 +172,7 @@ def test_a_start_the_estimate_puts_in_collision_is_left_through_a_free_one_nearb
     domain = FetchDomain()
     try:
         world, planner = domain.world, domain.planner
-        rng = FastRng(2)
-        pick = domain.sample_pick(true_start, rng, 0)
-        held, *_ = domain.step(true_start, pick, rng)
+        held = _holding_the_target(domain, true_start)
         box = held.objects[1]
         target = held.objects[0]
         top = box.position[2] + box.size[2] / 2
