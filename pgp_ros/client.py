@@ -45,11 +45,12 @@ class RosClient:
         self.node: Node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        while self.context.ok():
+        while self.context.ok() and not self._stop.is_set():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
             except Exception:
@@ -69,13 +70,20 @@ class RosClient:
         return [n for n in names if (n if n.startswith("/") else "/" + n) not in present]
 
     def close(self) -> None:
-        """Stop spinning, destroy the node and shut the Context down (idempotent)."""
+        """Stop spinning, destroy the node and shut the Context down (idempotent).
+
+        The spinning thread leaves its loop before anything is destroyed: rclpy does not
+        support destroying a node or shutting its executor down while another thread is in
+        spin_once (ros2/rclpy#205, #260), and once that hung an evaluation for 17 minutes.
+        """
         if not self.context.ok():
             return
+        self._stop.set()
+        if self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)  # a callback returns within its own deadlines
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
 
     def __enter__(self) -> RosClient:
         return self

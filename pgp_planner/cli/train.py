@@ -57,6 +57,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--temperature", type=float, default=hparams.TEMPERATURE,
                         help="tau of the preference policy's softmax(Q~ / tau) weights")
+    parser.add_argument("--candidates", type=int, default=hparams.CANDIDATES,
+                        help="random candidates beside the true action (preference policy)")
+    parser.add_argument("--beta", type=float,
+                        help="CVAE KL weight (default: the method's, 0.5 / 0.25)")
     parser.add_argument("--reuse-value", action="store_true",
                         help="keep an existing <out>/value.pt and train only the policy")
     args = parser.parse_args(argv)
@@ -72,7 +76,8 @@ def main(argv: list[str] | None = None) -> None:
                     rows_per_step=args.rows_per_step)
     policy = replace(policy, **shared, batch_size=args.policy_batch or policy.batch_size,
                      learning_rate=args.lr or policy.learning_rate,
-                     temperature=args.temperature)
+                     temperature=args.temperature, candidates=args.candidates,
+                     beta=args.beta)
     sizes = {name: getattr(args, name) for name in ("width", "layers", "heads", "feedforward")
              if getattr(args, name) is not None}
     sizes["causal"] = not args.bidirectional

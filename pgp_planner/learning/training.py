@@ -62,6 +62,10 @@ class TrainConfig:
     lr_gamma: float = 0.1
     temperature: float = hparams.TEMPERATURE
     """tau of the preference policy's candidate weights softmax(Q~ / tau)."""
+    candidates: int = hparams.CANDIDATES
+    """Random candidate actions beside the true one (preference policy)."""
+    beta: float | None = None
+    """CVAE KL weight; None: the method's (hparams.SETTINGS)."""
     rows_per_step: int = 64
     """Trajectories per value step when a causal vector encoder scores all their prefixes
     in one pass (learning/row_batches.py); batch_size is then the pairs (or regressed
@@ -247,12 +251,12 @@ def _scores_rows(model: ValueNetwork | PolicyNetwork, table: PrefixTable) -> boo
 
 def preference_candidates(table: PrefixTable, samples: Samples, q_network: ValueNetwork,
                           rng: np.random.Generator,
-                          temperature: float = hparams.TEMPERATURE) -> tuple[torch.Tensor,
-                                                                            torch.Tensor]:
-    """The true next action plus K random ones, and their softmax(Q~ / tau) weights."""
+                          temperature: float = hparams.TEMPERATURE,
+                          count: int = hparams.CANDIDATES) -> tuple[torch.Tensor, torch.Tensor]:
+    """The true next action plus count random ones, and their softmax(Q~ / tau) weights."""
     true = table.next_actions(samples)[:, None, :]
     candidates = np.concatenate(
-        [true, table.candidates(samples, hparams.CANDIDATES, rng)], axis=1).astype(np.float32)
+        [true, table.candidates(samples, count, rng)], axis=1).astype(np.float32)
     if _scores_rows(q_network, table):
         q = candidate_scores(q_network, table, samples, candidates)
     else:
@@ -298,7 +302,8 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
     val_set = val.subset(eval_rng.integers(len(val), size=min(config.eval_size, len(val))))
     val_candidates = (None if imitation else
                       preference_candidates(table, val_set, q_network, eval_rng,
-                                            config.temperature))
+                                            config.temperature, config.candidates))
+    beta = settings.beta if config.beta is None else config.beta
 
     by_rows = _scores_rows(model, table)
     policy_rows = train_rows[table.success[train_rows]] if imitation else train_rows
@@ -310,10 +315,10 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
             condition = model.condition(table.batch(samples))
         if imitation:
             actions = torch.from_numpy(table.next_actions(samples))
-            return cvae_elbo(model, actions, condition, settings.beta)
-        actions, weights = candidates or preference_candidates(table, samples, q_network, rng,
-                                                               config.temperature)
-        return weighted_cvae(model, actions, condition, weights, settings.beta)
+            return cvae_elbo(model, actions, condition, beta)
+        actions, weights = candidates or preference_candidates(
+            table, samples, q_network, rng, config.temperature, config.candidates)
+        return weighted_cvae(model, actions, condition, weights, beta)
 
     def step(rng: np.random.Generator) -> torch.Tensor:
         if by_rows:  # the conditions of decisions from a quarter as many whole rows
