@@ -59,12 +59,14 @@ def main() -> None:
     parser.add_argument("--data", type=Path, required=True,
                         help="the trees the PGP value was trained on (for the reward map)")
     parser.add_argument("--trees", type=int, required=True)
-    parser.add_argument("--variants", nargs="+", default=[
+    parser.add_argument("--variants", nargs="*", default=[
         "unguided", "pgp", "igp", "pgp_value_igp_policy", "igp_value_pgp_policy",
         "pgp_value_random_policy", "igp_value_random_policy", "pgp_c50", "pgp_reward_map",
         "pgp_reward_map_random_policy"])
     parser.add_argument("--policy", nargs="*", default=[], metavar="NAME=DIR",
                         help="more variants: the PGP value with the policy of DIR")
+    parser.add_argument("--policy-reward-map", action="store_true",
+                        help="the --policy variants read the value in reward units (c = 50)")
     parser.add_argument("--first-seed", type=int, default=10_000,
                         help="validation seeds (the test seeds of docs/learning.md differ)")
     parser.add_argument("--episodes", type=int, default=50)
@@ -79,7 +81,11 @@ def main() -> None:
     jobs = variants(args.pgp, args.igp, args.trees, reward_map, args.variants)
     for item in args.policy:
         name, directory = item.split("=", 1)
-        jobs.append(Job("pgp", args.trees, 0, args.pgp, f"policy_{name}", policy_dir=directory))
+        mapped = ({"exploration": 50.0, "value_scale": reward_map[0],
+                   "value_offset": reward_map[1]} if args.policy_reward_map else {})
+        suffix = "_reward_map" if args.policy_reward_map else ""
+        jobs.append(Job("pgp", args.trees, 0, args.pgp, f"policy_{name}{suffix}",
+                        policy_dir=directory, **mapped))
     tasks = tasks_for(jobs, args.episodes, args.first_seed, args.simulations, 8)
     start = time.monotonic()
     rows = list(tqdm(run_jobs(run_task, tasks, "local", args.workers), total=len(tasks),

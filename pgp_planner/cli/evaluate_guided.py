@@ -1,5 +1,7 @@
 """Evaluate unguided, IGP, SF-PGP and PGP over data sizes, training seeds and episodes;
-write episodes.csv, summary.csv and a Figure-2-style plot.
+write episodes.csv, summary.csv and a Figure-2-style plot. Resumable: episodes.csv grows
+one row per finished episode, and a rerun into the same --out runs only the episodes that
+have no row there (runs at other budgets or data sizes may share one --out).
 
     python -m pgp_planner.cli.evaluate_guided --methods unguided igp sf_pgp pgp \
         --trees 10 50 --seeds 0 --models runs/models --episodes 50 --workers 2 \
@@ -17,6 +19,7 @@ from tqdm import tqdm
 from pgp_planner.evaluation_backends import BACKENDS, run_jobs
 from pgp_planner.learning.episodes import UNGUIDED
 from pgp_planner.learning.experiment import (
+    EpisodeLog,
     grid_jobs,
     read_csv,
     run_task,
@@ -51,17 +54,23 @@ def main(argv: list[str] | None = None) -> None:
                         help="episodes.csv files of earlier runs to summarise with these")
     args = parser.parse_args(argv)
     jobs = grid_jobs(args.methods, args.trees, args.seeds, args.models) if args.episodes else []
+    log = EpisodeLog(args.out / "episodes.csv")
     tasks = tasks_for(jobs, args.episodes, args.first_seed, args.simulations, args.wave_size)
+    pending = log.pending(tasks)
+    if len(pending) < len(tasks):
+        print(f"{log.path}: {len(tasks) - len(pending)} of these {len(tasks)} episodes are "
+              f"there already; running the other {len(pending)}")
     start = time.monotonic()
-    rows = list(tqdm(run_jobs(run_task, tasks, args.backend, args.workers, args.address),
-                     total=len(tasks), unit="episode"))
-    rows += [row for path in args.merge for row in read_csv(path)]
+    for row in tqdm(run_jobs(run_task, pending, args.backend, args.workers, args.address),
+                    total=len(pending), unit="episode"):
+        log.append(row)
+    rows = log.rows + [row for path in args.merge for row in read_csv(path)]
     summary = summarise_rows(rows)
-    write_csv(args.out / "episodes.csv", rows)
     write_csv(args.out / "summary.csv", summary)
     plot_data_size(summary, args.figure or args.out / "data_size.png")
     for row in summary:
-        print(f"{row['method']:>8} {row['trees']:>3} trees: success {row['success']:.3f} "
+        print(f"{row['method']:>8} {row['trees']:>3} trees, {row['simulations']:>4} "
+              f"simulations: success {row['success']:.3f} "
               f"[{row['success_low']:.3f}, {row['success_high']:.3f}] "
               f"({row['successes']}/{row['episodes']}), steps {row['steps']:.1f} "
               f"[{row['steps_low']:.1f}, {row['steps_high']:.1f}], "

@@ -10,6 +10,8 @@ they rank at all).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import torch
 
@@ -34,3 +36,14 @@ def fit_reward_map(model: ValueNetwork, table: PrefixTable, rows: np.ndarray,
     target = return_to_go(prefixes.success, prefixes.remaining)
     scale, offset = np.polyfit(scores, target, 1)
     return float(scale), float(offset)
+
+
+def in_reward_units(model: ValueNetwork, table: PrefixTable) -> dict[str, float]:
+    """Set model's search output (output_scale, output_offset) to the reward map fitted on
+    every row of table, and return it. On light-dark a raw preference score beside the
+    in-tree rewards misled the search's sums; in reward units PGP's value solved 81 of 100
+    validation rooms against 73 raw (docs/learning.md, "Preference values in reward
+    units"). Training is unaffected: the losses read the raw scores."""
+    scale, offset = fit_reward_map(model, table, np.arange(len(table)))
+    model.config = replace(model.config, output_scale=scale, output_offset=offset)
+    return {"scale": scale, "offset": offset}

@@ -110,6 +110,47 @@ def tasks_for(jobs: list[Job], episodes: int, first_seed: int, simulations: int,
             for job in jobs for i in range(episodes)]
 
 
+def task_key(row: dict[str, object] | Task) -> tuple[str, ...]:
+    """What identifies one episode of a grid: the job, the episode seed and the budget
+    (the same for a Task and for the CSV row it produced, read back as text)."""
+    if isinstance(row, Task):
+        wave = 1 if row.job.model_dir is None else row.wave_size
+        row = {**asdict(row.job), "episode_seed": row.episode_seed,
+               "simulations": row.simulations, "wave_size": wave}
+    return tuple("" if row[f] is None else str(row[f]) for f in _KEY_FIELDS)
+
+
+_KEY_FIELDS = (*Job.__dataclass_fields__, "episode_seed", "simulations", "wave_size")
+
+
+class EpisodeLog:
+    """An episodes.csv that grows one row per finished episode, so an interrupted grid
+    resumes where it stopped: ``pending`` drops the tasks whose rows are there already."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.rows: list[dict[str, object]] = read_csv(self.path) if self.path.exists() else []
+        self._done = {task_key(r) for r in self.rows}
+
+    def pending(self, tasks: Iterable[Task]) -> list[Task]:
+        """The tasks with no row yet, in order."""
+        return [t for t in tasks if task_key(t) not in self._done]
+
+    def append(self, row: dict[str, object]) -> None:
+        """Write row at once (header first when the file is new) and keep it."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        if not new and self.rows and list(row) != list(self.rows[0]):
+            raise ValueError(f"{self.path}: its columns differ from this run's rows")
+        with self.path.open("a", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=list(row))
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+        self.rows.append(row)
+        self._done.add(task_key(row))
+
+
 def write_csv(path: Path, rows: list[dict[str, object]]) -> None:
     """Rows with the first row's keys as header."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -144,19 +185,21 @@ def outcome_cells(successes: Sequence[bool], steps: Sequence[float],
 
 
 def summarise_rows(rows: list[dict[str, object]]) -> list[dict[str, object]]:
-    """Per (method, variant, trees), pooled over training seeds: success rate (Wilson 95%),
-    steps of successful episodes and planning time per call (t 95%)."""
-    groups: dict[tuple[str, str, int], list[dict[str, object]]] = {}
+    """Per (method, variant, trees, simulations per step), pooled over training seeds:
+    success rate (Wilson 95%), steps of successful episodes and planning time per call
+    (t 95%)."""
+    groups: dict[tuple[str, str, int, int], list[dict[str, object]]] = {}
     for row in rows:
-        key = (str(row["method"]), str(row.get("variant", "")), int(row["trees"]))
+        key = (str(row["method"]), str(row.get("variant", "")), int(row["trees"]),
+               int(row.get("simulations", 0)))
         groups.setdefault(key, []).append(row)
     summary = []
-    for (method, variant, trees), group in groups.items():
+    for (method, variant, trees, simulations), group in groups.items():
         success = [bool(int(r["success"])) for r in group]
         cells = outcome_cells(success, [float(r["steps"]) for r in group],
                               [float(r["planning_time_s"]) for r in group])
         seeds = sorted({int(r["train_seed"]) for r in group})
         summary.append({"method": method, "variant": variant, "trees": trees,
-                        "train_seeds": len(seeds),
+                        "simulations": simulations, "train_seeds": len(seeds),
                         "episodes": len(group), "successes": sum(success), **cells})
     return summary

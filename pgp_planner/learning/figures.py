@@ -24,7 +24,7 @@ COLOURS = {"unguided": "0.4", "igp": "tab:blue", "sf_pgp": "tab:orange", "pgp": 
 
 def plot_data_size(summary: list[dict[str, object]], path: Path) -> Path:
     """Two panels (success rate; steps of successful episodes) against trees, 95% CIs;
-    unguided, which uses no data, is a band across."""
+    unguided, which uses no data, is a band across for each of its budgets."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     sizes = sorted({int(r["trees"]) for r in summary if r["method"] != "unguided"})
     for panel, (key, title) in enumerate((("success", "success rate"),
@@ -38,9 +38,15 @@ def plot_data_size(summary: list[dict[str, object]], path: Path) -> Path:
             est = np.array([float(r[key]) for r in rows])
             low = np.array([float(r[f"{key}_low"]) for r in rows])
             high = np.array([float(r[f"{key}_high"]) for r in rows])
-            if method == "unguided":
-                ax.axhline(est[0], color=COLOURS[method], label=LABELS[method])
-                ax.axhspan(low[0], high[0], color=COLOURS[method], alpha=0.15)
+            if method == "unguided":  # one band per budget, the larger ones dashed
+                by_budget = sorted(range(len(rows)),
+                                   key=lambda i: int(rows[i].get("simulations", 0)))
+                for rank, i in enumerate(by_budget):
+                    budget = int(rows[i].get("simulations", 0))
+                    label = LABELS[method] + (f", {budget} sims" if budget else "")
+                    ax.axhline(est[i], color=COLOURS[method], label=label,
+                               linestyle=("-", "--", ":")[min(rank, 2)])
+                    ax.axhspan(low[i], high[i], color=COLOURS[method], alpha=0.15)
                 continue
             x = np.array([int(r["trees"]) for r in rows], dtype=float)
             x = x * (1 + 0.04 * (list(LABELS).index(method) - 2))  # side by side

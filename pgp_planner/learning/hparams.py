@@ -19,12 +19,14 @@ class MethodSettings:
     beta: float
     """CVAE KL weight: 0.5 preference, 0.25 imitation."""
     exploration: float
-    """UCB constant c in guided search: 20 for PGP / SF-PGP, 50 for IGP and unguided."""
+    """UCB constant c in guided search: 50 for every method on light-dark, since every
+    value searches in reward units (a preference value through its fitted reward map,
+    learning/calibration.py); the reference's c = 20 was for raw preference scores."""
 
 
 SETTINGS = {
-    "pgp": MethodSettings("preference", "preference", 0.5, 20.0),
-    "sf_pgp": MethodSettings("preference", "preference", 0.5, 20.0),
+    "pgp": MethodSettings("preference", "preference", 0.5, 50.0),
+    "sf_pgp": MethodSettings("preference", "preference", 0.5, 50.0),
     "igp": MethodSettings("mse", "imitation", 0.25, 50.0),
 }
 UNGUIDED_EXPLORATION = 50.0

@@ -131,7 +131,9 @@ class ValueConfig:
     head_hidden: int = 256
     output_scale: float = 1.0
     """Multiplies the raw output in search: IGP regresses return / 100 and is scaled back
-    to reward units; preference scores are used raw (their UCB constant is smaller)."""
+    to reward units; a light-dark preference score goes through its fitted reward map
+    (learning/calibration.py), so every value is summed with the in-tree rewards in one
+    currency."""
     output_offset: float = 0.0
     """Added after the scale: with output_scale, an affine map of a preference score to
     reward units (learning/calibration.py)."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from pgp_planner.learning import hparams
+from pgp_planner.learning.calibration import in_reward_units
 from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
 from pgp_planner.learning.fetch_data import FetchPrefixTable
 from pgp_planner.learning.models import HistoryEncoderConfig, PolicyConfig, ValueConfig
@@ -57,13 +58,20 @@ def train_method(run: MethodRun, out_dir: Path, log_dir: Path | None = None,
     out_dir = Path(out_dir)
     common = {"method": run.method, "seed": run.seed, "data": table.manifest}
     value_path = out_dir / VALUE_FILE
+    calibrate = settings.value_loss == "preference" and run.domain == "light_dark"
     if reuse_value and value_path.exists():
-        value_model, _ = load_checkpoint(value_path)
+        value_model, meta = load_checkpoint(value_path)
+        if calibrate and "reward_map" not in meta["training"]:
+            training = {**meta["training"], "reward_map": in_reward_units(value_model, table)}
+            save_checkpoint(value_path, value_model, training=training, **common)
     else:
         value = train_value(table, run.method, run.value, value_config,
                             None if log_dir is None else log_dir / "value", progress)
         value_model = value.model
-        save_checkpoint(value_path, value_model, training=value.summary(run.value), **common)
+        training = value.summary(run.value)
+        if calibrate:
+            training["reward_map"] = in_reward_units(value_model, table)
+        save_checkpoint(value_path, value_model, training=training, **common)
     policy = train_policy(table, run.method, replace(run.policy, seed=run.seed),
                           value_model if settings.policy_loss == "preference" else None,
                           run.policy_config or PolicyConfig(encoder=run.encoder),

@@ -41,6 +41,12 @@ def test_train_evaluate_and_plot_end_to_end(trees: Path, tmp_path: Path) -> None
     assert meta["data"]["trees"] == 12 and meta["data"]["directory"] == str(trees)
     assert meta["training"]["config"]["batch_size"] == 16 and meta["seed"] == 0
     assert any((tmp_path / "tb" / "pgp" / "value").iterdir())  # TensorBoard events
+    # the preference value searches in reward units (its raw scores train the policy)
+    reward_map = meta["training"]["reward_map"]
+    assert value.config.output_scale == reward_map["scale"] != 1.0
+    assert value.config.output_offset == reward_map["offset"]
+    igp_value, igp_meta = load_checkpoint(models / "igp_12_s0" / "value.pt")
+    assert "reward_map" not in igp_meta["training"] and igp_value.config.output_scale == 100
     out = tmp_path / "eval"
     evaluate_guided.main(["--methods", "unguided", "pgp", "igp", "--trees", "12", "--seeds",
                           "0", "--models", str(models), "--episodes", "1", "--simulations",
@@ -52,6 +58,23 @@ def test_train_evaluate_and_plot_end_to_end(trees: Path, tmp_path: Path) -> None
     with (out / "summary.csv").open() as file:
         assert len(list(csv.DictReader(file))) == 3
     assert (out / "data_size.png").stat().st_size > 1000
+    # resumable: a rerun keeps the rows there and runs only the episodes they lack;
+    # another budget into the same --out is summarised apart
+    evaluate_guided.main(["--methods", "unguided", "pgp", "--trees", "12", "--seeds", "0",
+                          "--models", str(models), "--episodes", "2", "--simulations", "8",
+                          "--workers", "1", "--out", str(out)])
+    evaluate_guided.main(["--methods", "unguided", "--episodes", "1", "--simulations", "16",
+                          "--workers", "1", "--out", str(out)])
+    with (out / "episodes.csv").open() as file:
+        again = list(csv.DictReader(file))
+    assert again[:3] == rows and len(again) == 6
+    assert sorted((r["method"], r["episode_seed"], r["simulations"]) for r in again[3:]) == [
+        ("pgp", "1", "8"), ("unguided", "0", "16"), ("unguided", "1", "8")]
+    with (out / "summary.csv").open() as file:
+        budgets = {(r["method"], r["simulations"]): int(r["episodes"])
+                   for r in csv.DictReader(file)}
+    assert budgets == {("unguided", "8"): 2, ("unguided", "16"): 1, ("pgp", "8"): 2,
+                       ("igp", "8"): 1}
     figure = tmp_path / "map.png"
     plot_value_map.main(["--models", str(models), "--methods", "pgp", "igp", "--trees", "12",
                          "--out", str(figure)])

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 import torch
 
+from pgp_planner.learning.calibration import in_reward_units
 from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
-from pgp_planner.learning.labels import PairSampler
+from pgp_planner.learning.labels import PairSampler, return_to_go
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.learning.training import pair_metrics, train_policy, train_value
 from tests.learning.helpers import (
@@ -98,3 +99,22 @@ def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
                 g1, g2 = torch.Generator().manual_seed(1), torch.Generator().manual_seed(1)
                 assert torch.equal(model.sample(condition, 3, g1),
                                    loaded.sample(condition, 3, g2))
+
+
+def test_reward_units_map_preference_scores_onto_return_to_go() -> None:
+    """The least-squares map is exact in the mean and ranks like the raw score; a success
+    prefix, which the trained score ranks above failures, is worth more in reward units."""
+    table = sided_table()
+    model = train_value(table, "sf_pgp", quick(60), tiny_value(), progress=False).model
+    prefixes = table.samples(np.arange(len(table)), "observation")
+    with torch.no_grad():
+        raw = model(table.batch(prefixes)).double().numpy()
+    reward_map = in_reward_units(model, table)
+    assert model.config.output_scale == reward_map["scale"] > 0
+    mapped = reward_map["scale"] * raw + reward_map["offset"]
+    target = return_to_go(prefixes.success, prefixes.remaining)
+    assert len(prefixes) <= 20_000  # every prefix enters the fit
+    assert mapped.mean() == pytest.approx(target.mean(), abs=1e-6)
+    assert mapped[prefixes.success].mean() > mapped[~prefixes.success].mean()
+    with torch.no_grad():  # the network's own output (what training reads) stays raw
+        assert torch.allclose(model(table.batch(prefixes)).double(), torch.from_numpy(raw))
