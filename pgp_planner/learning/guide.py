@@ -84,8 +84,6 @@ class NetworkGuide:
         self.prior_proposals = 0
         """Proposals the prior answered by that choice (not fallbacks)."""
         self.block = proposals_per_block
-        self.scale = float(value.config.output_scale)
-        self.offset = float(value.config.output_offset)
         self.forward_calls = 0
         """Value forward passes so far (batched evaluation makes this << leaves)."""
         self._tree: SearchTree | None = None
@@ -101,7 +99,7 @@ class NetworkGuide:
         with torch.no_grad():
             scores = self.value(batch)
         self.forward_calls += 1
-        return scores.double().numpy() * self.scale + self.offset
+        return self.value.config.in_search(scores.double().numpy())
 
     def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
                  rng: FastRng) -> LeafEvaluation:
@@ -120,7 +118,7 @@ class NetworkGuide:
                     _encode_nodes(self._policy_cache, tree, nodes)
                 self._decode(nodes, self._policy_cache.summaries(nodes, self._policy_index),
                              rng)
-            return LeafEvaluation(scores.double().numpy() * self.scale + self.offset)
+            return LeafEvaluation(self.value.config.in_search(scores.double().numpy()))
         histories = [tree.history(leaf.belief_node) for leaf in leaves]
         values = self.values(histories)
         if self.policy is not None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -137,6 +138,16 @@ class ValueConfig:
     output_offset: float = 0.0
     """Added after the scale: with output_scale, an affine map of a preference score to
     reward units (learning/calibration.py)."""
+    success_link: tuple[float, float] | None = None
+    """(a, b): search reads offset + scale * sigmoid(a * score + b), a preference score
+    read as the log-odds of success (calibration.fit_success_link); None: affine."""
+
+    def in_search(self, scores: np.ndarray) -> np.ndarray:
+        """The values search adds to its in-tree rewards, from raw scores."""
+        if self.success_link is not None:
+            a, b = self.success_link
+            scores = 1.0 / (1.0 + np.exp(-(a * scores + b)))
+        return scores * self.output_scale + self.output_offset
 
 
 class ValueNetwork(nn.Module):

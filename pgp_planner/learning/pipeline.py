@@ -61,8 +61,9 @@ def train_method(run: MethodRun, out_dir: Path, log_dir: Path | None = None,
     calibrate = settings.value_loss == "preference" and run.domain == "light_dark"
     if reuse_value and value_path.exists():
         value_model, meta = load_checkpoint(value_path)
-        if calibrate and "reward_map" not in meta["training"]:
-            training = {**meta["training"], "reward_map": in_reward_units(value_model, table)}
+        if calibrate and "success_link" not in meta["training"]:
+            training = {**meta["training"],
+                        "success_link": in_reward_units(value_model, table)}
             save_checkpoint(value_path, value_model, training=training, **common)
     else:
         value = train_value(table, run.method, run.value, value_config,
@@ -70,7 +71,7 @@ def train_method(run: MethodRun, out_dir: Path, log_dir: Path | None = None,
         value_model = value.model
         training = value.summary(run.value)
         if calibrate:
-            training["reward_map"] = in_reward_units(value_model, table)
+            training["success_link"] = in_reward_units(value_model, table)
         save_checkpoint(value_path, value_model, training=training, **common)
     policy = train_policy(table, run.method, replace(run.policy, seed=run.seed),
                           value_model if settings.policy_loss == "preference" else None,

@@ -42,11 +42,12 @@ def test_train_evaluate_and_plot_end_to_end(trees: Path, tmp_path: Path) -> None
     assert meta["training"]["config"]["batch_size"] == 16 and meta["seed"] == 0
     assert any((tmp_path / "tb" / "pgp" / "value").iterdir())  # TensorBoard events
     # the preference value searches in reward units (its raw scores train the policy)
-    reward_map = meta["training"]["reward_map"]
-    assert value.config.output_scale == reward_map["scale"] != 1.0
-    assert value.config.output_offset == reward_map["offset"]
+    link = meta["training"]["success_link"]
+    assert value.config.success_link == (link["a"], link["b"])
+    assert value.config.output_offset == link["failure_mean"]
     igp_value, igp_meta = load_checkpoint(models / "igp_12_s0" / "value.pt")
-    assert "reward_map" not in igp_meta["training"] and igp_value.config.output_scale == 100
+    assert "success_link" not in igp_meta["training"] and igp_value.config.output_scale == 100
+    assert igp_value.config.success_link is None
     out = tmp_path / "eval"
     evaluate_guided.main(["--methods", "unguided", "pgp", "igp", "--trees", "12", "--seeds",
                           "0", "--models", str(models), "--episodes", "1", "--simulations",

@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 import torch
 
-from pgp_planner.learning.calibration import in_reward_units
+from pgp_planner.learning.calibration import (
+    fit_reward_map,
+    fit_success_link,
+    in_reward_units,
+    with_success_link,
+)
 from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
 from pgp_planner.learning.labels import PairSampler, return_to_go
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
@@ -101,20 +106,42 @@ def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
                                    loaded.sample(condition, 3, g2))
 
 
-def test_reward_units_map_preference_scores_onto_return_to_go() -> None:
-    """The least-squares map is exact in the mean and ranks like the raw score; a success
-    prefix, which the trained score ranks above failures, is worth more in reward units."""
+def test_least_squares_map_is_exact_in_the_mean() -> None:
+    """The affine ablation map (fit_reward_map) matches the mean return-to-go and ranks
+    like the raw score."""
     table = sided_table()
     model = train_value(table, "sf_pgp", quick(60), tiny_value(), progress=False).model
     prefixes = table.samples(np.arange(len(table)), "observation")
     with torch.no_grad():
         raw = model(table.batch(prefixes)).double().numpy()
-    reward_map = in_reward_units(model, table)
-    assert model.config.output_scale == reward_map["scale"] > 0
-    mapped = reward_map["scale"] * raw + reward_map["offset"]
+    scale, offset = fit_reward_map(model, table, np.arange(len(table)))
     target = return_to_go(prefixes.success, prefixes.remaining)
     assert len(prefixes) <= 20_000  # every prefix enters the fit
-    assert mapped.mean() == pytest.approx(target.mean(), abs=1e-6)
-    assert mapped[prefixes.success].mean() > mapped[~prefixes.success].mean()
+    assert scale > 0 and (scale * raw + offset).mean() == pytest.approx(target.mean(), abs=1e-6)
+
+
+def test_success_link_is_calibrated_in_the_large_and_round_trips(tmp_path: Path) -> None:
+    """Platt scaling's maximum-likelihood fit predicts as many successes as there are; the
+    search value is m_fail + (m_success - m_fail) * P(success), rises with the score, and
+    survives a checkpoint."""
+    table = sided_table()
+    model = train_value(table, "pgp", quick(60), tiny_value(), progress=False).model
+    prefixes = table.samples(np.arange(len(table)), "observation")
+    with torch.no_grad():
+        raw = model(table.batch(prefixes)).double().numpy()
+    link = in_reward_units(model, table)  # the pipeline's map
     with torch.no_grad():  # the network's own output (what training reads) stays raw
         assert torch.allclose(model(table.batch(prefixes)).double(), torch.from_numpy(raw))
+    assert link == fit_success_link(model, table, np.arange(len(table)))
+    p = 1.0 / (1.0 + np.exp(-(link["a"] * raw + link["b"])))
+    assert link["a"] > 0 and p.mean() == pytest.approx(prefixes.success.mean(), abs=1e-6)
+    with_success_link(model, link)
+    grid = np.linspace(raw.min(), raw.max(), 9)
+    values = model.config.in_search(grid)
+    assert np.all(np.diff(values) > 0)
+    assert link["failure_mean"] < values.min() < values.max() < link["success_mean"]
+    path = save_checkpoint(tmp_path / "value.pt", model, method="pgp", seed=0, data={},
+                           training={"success_link": link})
+    loaded, _ = load_checkpoint(path)
+    assert loaded.config.success_link == model.config.success_link
+    assert np.allclose(loaded.config.in_search(grid), values)
