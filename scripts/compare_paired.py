@@ -9,6 +9,8 @@ episode seed alone when the other side has one training seed, e.g. unguided).
     .venv/bin/python scripts/compare_paired.py new=runs/ld/x/episodes.csv \
         old=runs/ld/test_100/episodes.csv old=runs/ld/test_100_s12/episodes.csv \
         --compare new:pgp=old:igp new:pgp=old:unguided
+    .venv/bin/python scripts/compare_paired.py --split r5=runs/ld/r5/test/episodes.csv \
+        --compare r5:pgp@100x100=r5:igp@100x100 r5:pgp@100x100=r5:unguided@0x1000
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("csvs", nargs="+", metavar="LABEL=CSV")
     parser.add_argument("--compare", nargs="*", default=[], metavar="A=B")
+    parser.add_argument("--split", action="store_true",
+                        help="name by data size and budget too: <label>:<method>@<trees>x<sims>")
     args = parser.parse_args()
     outcome: dict[str, dict[tuple[int, int], tuple[int, int]]] = defaultdict(dict)
     for item in args.csvs:
@@ -31,6 +35,8 @@ def main() -> None:
         with open(path, newline="") as f:
             for r in csv.DictReader(f):
                 name = f"{label}:{r['method']}" + (f"/{r['variant']}" if r["variant"] else "")
+                if args.split:
+                    name += f"@{r['trees']}x{r['simulations']}"
                 key = (int(r["train_seed"]), int(r["episode_seed"]))
                 outcome[name][key] = (int(r["success"]), int(r["steps"]))
     for name, rows in outcome.items():

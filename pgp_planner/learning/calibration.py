@@ -53,10 +53,8 @@ def fit_success_link(model: ValueNetwork, table: PrefixTable, rows: np.ndarray,
     search reads E[return-to-go | h] = m_fail + (m_success - m_fail) * P(success | h).
 
     Why not the least-squares map: a preference score ranks successes over failures but
-    leaves failures unranked, and within failures it falls with the return-to-go (early
-    prefixes of failed trajectories share the root with successes; PGP seed 0: -0.25), so
-    an affine fit to the return-to-go flattens it to a near-constant (slope 0.71, 1.1
-    reward units of spread against IGP's 15)."""
+    leaves failures unranked (within them it may even fall with the return-to-go), so an
+    affine fit to the return-to-go can flatten it to a near-constant."""
     scores, prefixes = _scored_prefixes(model, table, rows, samples, seed)
     if prefixes.success.all() or not prefixes.success.any():
         raise ValueError("the success link needs prefixes of successes and of failures")
@@ -78,11 +76,10 @@ def fit_success_link(model: ValueNetwork, table: PrefixTable, rows: np.ndarray,
 
 def in_reward_units(model: ValueNetwork, table: PrefixTable) -> dict[str, float]:
     """Set model's search output to the expected return-to-go under the success link
-    fitted on every row of table (fit_success_link), and return the fit. A raw preference
-    score summed with the in-tree rewards misled light-dark's search; read this way PGP's
-    value solved 84 of 100 validation rooms against 81 with the least-squares map and 73
-    raw (docs/learning.md, "Preference values in reward units"). Training is unaffected:
-    the losses read the raw scores."""
+    fitted on every row of table (fit_success_link), and return the fit: the search sums
+    a leaf's value with in-tree rewards, so the value must be in their units (evidence:
+    docs/learning.md, "Round 5: values in reward units, data sizes"). Training is
+    unaffected: the losses read the raw scores."""
     link = fit_success_link(model, table, np.arange(len(table)))
     with_success_link(model, link)
     return link

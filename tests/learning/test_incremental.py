@@ -94,8 +94,8 @@ def _assert_guide_reads_whole_histories(value: ValueNetwork, policy: PolicyNetwo
     with torch.no_grad():
         expected = value(vector_batch(histories)).numpy()
         conditions = policy.condition(vector_batch([tree.history(n) for n in nodes]))
-    raw = (values - value.config.output_offset) / value.config.output_scale
-    np.testing.assert_allclose(raw, expected, atol=1e-5)
+    np.testing.assert_allclose(values, value.config.in_search(expected.astype(np.float64)),
+                               atol=1e-5 * max(1.0, abs(value.config.output_scale)))
     for node, condition in zip(nodes, conditions, strict=True):
         # every node was encoded for the policy with the values: no pass on demand
         assert guide._conditions_for(tree, node)[0] == [node]
