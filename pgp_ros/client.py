@@ -74,7 +74,7 @@ class RosClient:
 
         The spinning thread leaves its loop before anything is destroyed: rclpy does not
         support destroying a node or shutting its executor down while another thread is in
-        spin_once (ros2/rclpy#205, #260), and once that hung an evaluation for 17 minutes.
+        spin_once (ros2/rclpy#205, #260); a demo evaluation once hung 17 minutes in close.
         """
         if not self.context.ok():
             return

@@ -11,9 +11,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pgp_planner.learning.calibration import in_reward_units
-from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
-from pgp_planner.learning.pipeline import VALUE_FILE
+from pgp_planner.learning.checkpoint import load_checkpoint
+from pgp_planner.learning.pipeline import VALUE_FILE, calibrate_value_file
 from pgp_planner.learning.prefixes import PrefixTable
 
 
@@ -27,10 +26,7 @@ def main() -> None:
         if meta["method"] not in ("pgp", "sf_pgp"):
             raise SystemExit(f"{path}: a {meta['method']} value is already in reward units")
         table = PrefixTable.load(Path(meta["data"]["directory"]), int(meta["data"]["trees"]))
-        link = in_reward_units(model, table)
-        training = {k: v for k, v in meta["training"].items() if k != "reward_map"}
-        save_checkpoint(path, model, method=meta["method"], seed=meta["seed"],
-                        data=meta["data"], training={**training, "success_link": link})
+        link = calibrate_value_file(path, model, meta, table)
         print(f"{path}: P(success) = sigmoid({link['a']:.3f} V~ + {link['b']:.3f}), "
               f"return-to-go {link['failure_mean']:.1f} .. {link['success_mean']:.1f}")
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -110,6 +110,9 @@ def tasks_for(jobs: list[Job], episodes: int, first_seed: int, simulations: int,
             for job in jobs for i in range(episodes)]
 
 
+_KEY_FIELDS = (*(f.name for f in fields(Job)), "episode_seed", "simulations", "wave_size")
+
+
 def task_key(row: dict[str, object] | Task) -> tuple[str, ...]:
     """What identifies one episode of a grid: the job, the episode seed and the budget
     (the same for a Task and for the CSV row it produced, read back as text)."""
@@ -118,9 +121,6 @@ def task_key(row: dict[str, object] | Task) -> tuple[str, ...]:
         row = {**asdict(row.job), "episode_seed": row.episode_seed,
                "simulations": row.simulations, "wave_size": wave}
     return tuple("" if row[f] is None else str(row[f]) for f in _KEY_FIELDS)
-
-
-_KEY_FIELDS = (*Job.__dataclass_fields__, "episode_seed", "simulations", "wave_size")
 
 
 class EpisodeLog:

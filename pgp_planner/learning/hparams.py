@@ -20,7 +20,7 @@ class MethodSettings:
     """CVAE KL weight: 0.5 preference, 0.25 imitation."""
     exploration: float
     """UCB constant c in guided search: 50 for every method on light-dark, since every
-    value searches in reward units (a preference value through its fitted reward map,
+    value searches in reward units (a preference value through its success link,
     learning/calibration.py); the reference's c = 20 was for raw preference scores."""
 
 

@@ -132,12 +132,11 @@ class ValueConfig:
     head_hidden: int = 256
     output_scale: float = 1.0
     """Multiplies the raw output in search: IGP regresses return / 100 and is scaled back
-    to reward units; a light-dark preference score goes through its fitted reward map
-    (learning/calibration.py), so every value is summed with the in-tree rewards in one
-    currency."""
+    to reward units; with success_link, a light-dark preference score's expected
+    return-to-go is offset + scale * P(success) (learning/calibration.py), so every value
+    is summed with the in-tree rewards in one currency."""
     output_offset: float = 0.0
-    """Added after the scale: with output_scale, an affine map of a preference score to
-    reward units (learning/calibration.py)."""
+    """Added after the scale (the failures' mean return-to-go under a success link)."""
     success_link: tuple[float, float] | None = None
     """(a, b): search reads offset + scale * sigmoid(a * score + b), a preference score
     read as the log-odds of success (calibration.fit_success_link); None: affine."""

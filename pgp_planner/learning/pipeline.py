@@ -5,12 +5,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from pgp_planner.learning import hparams
 from pgp_planner.learning.calibration import in_reward_units
 from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
 from pgp_planner.learning.fetch_data import FetchPrefixTable
-from pgp_planner.learning.models import HistoryEncoderConfig, PolicyConfig, ValueConfig
+from pgp_planner.learning.models import (
+    HistoryEncoderConfig,
+    PolicyConfig,
+    ValueConfig,
+    ValueNetwork,
+)
 from pgp_planner.learning.prefixes import PrefixTable
 from pgp_planner.learning.training import TrainConfig, train_policy, train_value
 
@@ -44,6 +50,18 @@ def appendix_configs(trees: int, seed: int, value_steps: int,
             TrainConfig(policy_steps, hparams.POLICY_BATCH_SIZE, lr, seed=seed))
 
 
+def calibrate_value_file(value_path: Path, model: ValueNetwork, meta: dict[str, Any],
+                         table: PrefixTable) -> dict[str, float]:
+    """Fit the success link of the preference value model (loaded from value_path with
+    meta) on table, rewrite the checkpoint with it (config and training summary; an
+    earlier least-squares "reward_map" entry is dropped) and return the fit."""
+    training = {k: v for k, v in meta["training"].items() if k != "reward_map"}
+    training["success_link"] = link = in_reward_units(model, table)
+    save_checkpoint(value_path, model, method=meta["method"], seed=meta["seed"],
+                    data=meta["data"], training=training)
+    return link
+
+
 def train_method(run: MethodRun, out_dir: Path, log_dir: Path | None = None,
                  progress: bool = True, reuse_value: bool = False) -> tuple[Path, Path]:
     """Train and save value.pt (as soon as it is trained) and policy.pt under out_dir;
@@ -62,9 +80,7 @@ def train_method(run: MethodRun, out_dir: Path, log_dir: Path | None = None,
     if reuse_value and value_path.exists():
         value_model, meta = load_checkpoint(value_path)
         if calibrate and "success_link" not in meta["training"]:
-            training = {**meta["training"],
-                        "success_link": in_reward_units(value_model, table)}
-            save_checkpoint(value_path, value_model, training=training, **common)
+            calibrate_value_file(value_path, value_model, meta, table)
     else:
         value = train_value(table, run.method, run.value, value_config,
                             None if log_dir is None else log_dir / "value", progress)

@@ -4,13 +4,15 @@ CLI with CSV and figures, value map, and the summary statistics."""
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
+import torch
 
 from pgp_planner.cli import evaluate_guided, plot_value_map, train
 from pgp_planner.evaluation_backends import run_jobs
-from pgp_planner.learning.checkpoint import load_checkpoint
+from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
 from pgp_planner.learning.experiment import summarise_rows
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.stats import wilson_interval
@@ -96,3 +98,25 @@ def test_backends_keep_item_order() -> None:
     assert list(run_jobs(abs, [-3, 2, -1], "local", workers=1)) == [3, 2, 1]
     with pytest.raises(ValueError):
         run_jobs(abs, [1], "nowhere")
+
+
+def test_reused_uncalibrated_value_gets_the_success_link(trees: Path, tmp_path: Path) -> None:
+    """A preference value saved before the success link (raw search output, a stale
+    least-squares entry) is calibrated in place when --reuse-value trains its policy."""
+    out = tmp_path / "pgp_12_s0"
+    flags = ["--data", str(trees), "--trees", "12", "--method", "pgp", "--seed", "0",
+             "--out", str(out), "--log-dir", str(tmp_path / "tb"), *TINY_FLAGS]
+    train.main(flags)
+    value, meta = load_checkpoint(out / "value.pt")
+    fitted = meta["training"]["success_link"]
+    old = {k: v for k, v in meta["training"].items() if k != "success_link"}
+    value.config = replace(value.config, success_link=None, output_scale=1.0,
+                           output_offset=0.0)
+    save_checkpoint(out / "value.pt", value, method="pgp", seed=0, data=meta["data"],
+                    training={**old, "reward_map": {"scale": 0.7, "offset": -9.0}})
+    train.main([*flags, "--reuse-value"])
+    again, again_meta = load_checkpoint(out / "value.pt")
+    assert again_meta["training"]["success_link"] == fitted
+    assert "reward_map" not in again_meta["training"]
+    assert again.config.success_link == (fitted["a"], fitted["b"])
+    assert torch.equal(again.state_dict()["head.weight"], value.state_dict()["head.weight"])
