@@ -84,6 +84,9 @@ nodes:
       # V~ put a held box at -2 and the demo probed blindly for the hidden target until
       # the horizon (docs/demo_evaluation.md, round 4)
       rollout_mix: 0.5
+      # Each search on 2 warm root-parallel worker processes (parallel_service): a
+      # 100-simulation PGP call 3.3 -> 1.4 s on the idle 2-core machine (docs/fetch.md)
+      workers: 2
   - name: pgp_executor
     module: pgp_executor.node
     nice: 5

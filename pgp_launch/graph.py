@@ -169,6 +169,10 @@ class Graph:
             except NodeConfigureError as err:
                 errors[name] = err
                 self._announce(f"{err}; see {self.processes[name].log_path}")
+            except Exception as err:  # a dead thread must not read as "up"
+                errors[name] = NodeConfigureError(
+                    name, f"the launcher's bring-up failed: {type(err).__name__}: {err}")
+                self._announce(str(errors[name]))
             else:
                 self._announce(f"{name} configured and active")
 

@@ -63,6 +63,11 @@ class LifecycleManager:
         self._client = RosClient(domain_id, "pgp_launcher_lifecycle", env)
         self._lock = threading.Lock()
         self._last_error: dict[str, str] = {}
+        self._clients: dict[tuple[type, str], object] = {}
+        """One client per (service type, node), made once and kept until close():
+        bring-up threads that made and destroyed their own clients beside each other
+        raced in rclpy ("Object of type 'NoneType' is not an instance of 'capsule'" from
+        call_async, the planner's bring-up thread dead and the demo without a planner)."""
         self._client.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                               self._on_diagnostics, 10)
 
@@ -75,38 +80,40 @@ class LifecycleManager:
 
     def state(self, name: str, timeout_s: float = 5.0) -> int | None:
         """The node's primary state id (lifecycle_msgs/State), None if it does not answer."""
-        client = self._client.node.create_client(GetState, f"/{name}/get_state")
-        try:
-            answer = _call(client, GetState.Request(), time.monotonic() + timeout_s, 2.0)
-            return None if answer is None else answer.current_state.id
-        finally:
-            self._client.node.destroy_client(client)
+        client = self._service(GetState, f"/{name}/get_state")
+        answer = _call(client, GetState.Request(), time.monotonic() + timeout_s, 2.0)
+        return None if answer is None else answer.current_state.id
+
+    def _service(self, kind: type, service: str):
+        """The kept client of one service."""
+        with self._lock:
+            key = (kind, service)
+            if key not in self._clients:
+                self._clients[key] = self._client.node.create_client(kind, service)
+            return self._clients[key]
 
     def bring_up(self, name: str, timeout_s: float) -> None:
         """Configure and activate ``name`` (a step already done is skipped); raises
         NodeConfigureError with the reason when a step fails or ``timeout_s`` passes."""
         deadline = time.monotonic() + timeout_s
-        client = self._client.node.create_client(ChangeState, f"/{name}/change_state")
-        try:
-            state = self.state(name, max(deadline - time.monotonic(), 0.1))
-            if state is None:
-                raise NodeConfigureError(name, f"no answer on /{name}/get_state within "
-                                         f"{timeout_s:.0f} s (not a managed node?)")
-            for step in _BRING_UP:
-                if state >= step.reached and state != State.PRIMARY_STATE_FINALIZED:
-                    continue
-                request = ChangeState.Request(transition=Transition(id=step.transition))
-                answer = _call(client, request, deadline, 15.0)
-                if answer is None:
-                    raise NodeConfigureError(name, f"{step.label} did not finish within "
-                                             f"{timeout_s:.0f} s")
-                state = self.state(name, max(deadline - time.monotonic(), 2.0))
-                if not answer.success and (state is None or state < step.reached):
-                    time.sleep(0.3)  # the node publishes its reason as the step fails
-                    raise NodeConfigureError(name, f"{step.label} failed: {self.last_error(name)}")
-                # A repeated request fails once the first has done the step: that is fine.
-        finally:
-            self._client.node.destroy_client(client)
+        client = self._service(ChangeState, f"/{name}/change_state")
+        state = self.state(name, max(deadline - time.monotonic(), 0.1))
+        if state is None:
+            raise NodeConfigureError(name, f"no answer on /{name}/get_state within "
+                                     f"{timeout_s:.0f} s (not a managed node?)")
+        for step in _BRING_UP:
+            if state >= step.reached and state != State.PRIMARY_STATE_FINALIZED:
+                continue
+            request = ChangeState.Request(transition=Transition(id=step.transition))
+            answer = _call(client, request, deadline, 15.0)
+            if answer is None:
+                raise NodeConfigureError(name, f"{step.label} did not finish within "
+                                         f"{timeout_s:.0f} s")
+            state = self.state(name, max(deadline - time.monotonic(), 2.0))
+            if not answer.success and (state is None or state < step.reached):
+                time.sleep(0.3)  # the node publishes its reason as the step fails
+                raise NodeConfigureError(name, f"{step.label} failed: {self.last_error(name)}")
+            # A repeated request fails once the first has done the step: that is fine.
 
     def last_error(self, name: str) -> str:
         with self._lock:

@@ -55,6 +55,10 @@ class ReplaySettings:
     plan_seed: int = 7
     perception_seed: int = 0
     belief_seed: int = 0
+    planner_workers: int = 1
+    """The planner's `workers` in the replay (the demo graph's is overridden): a serial
+    search is bit-for-bit repeatable, while root-parallel workers each carry their own
+    physics history and agree on values only to about 1e-4."""
 
 
 @dataclass(frozen=True)
@@ -98,10 +102,12 @@ def replay_graph(settings: ReplaySettings, log_root: Path) -> GraphConfig:
     """The demo graph's perception, belief and planner with fixed seeds, without respawn
     or recording; the bag stands in for sim_bridge and publishes /clock."""
     demo = load_graph_config(DEMO_GRAPH)
-    seeds = {"pgp_perception": settings.perception_seed, "pgp_belief": settings.belief_seed}
+    fixed = {"pgp_perception": {"seed": settings.perception_seed},
+             "pgp_belief": {"seed": settings.belief_seed},
+             "pgp_planner": {"workers": settings.planner_workers}}
     nodes = tuple(
-        dataclasses.replace(n, respawn=False, parameters={
-            **n.parameters, **({"seed": seeds[n.name]} if n.name in seeds else {})})
+        dataclasses.replace(n, respawn=False,
+                            parameters={**n.parameters, **fixed.get(n.name, {})})
         for n in demo.nodes if n.name in REPLAYED_NODES)
     if missing := sorted(set(REPLAYED_NODES) - {n.name for n in nodes}):
         raise ValueError(f"{DEMO_GRAPH} has no node(s) {missing}")

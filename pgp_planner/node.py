@@ -178,9 +178,9 @@ class PlannerNode(LifecycleNode):
         self._publish_status(DiagnosticStatus.WARN, "loading")
         started = time.monotonic()
         try:
-            from pgp_planner.service import FetchPlanner  # torch and PyBullet: seconds
+            from pgp_planner.parallel_service import make_planner  # torch, PyBullet: seconds
 
-            planner = FetchPlanner(self.config)
+            planner = make_planner(self.config)
             for method in METHODS[1:]:
                 if getattr(self.config, f"model_{method}"):
                     try:
@@ -218,14 +218,20 @@ class PlannerNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.planner = None
+        self._release_planner()
         self._publish_status(DiagnosticStatus.WARN, "unconfigured")
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.line.close()
-        self.planner = None
+        self._release_planner()
         return TransitionCallbackReturn.SUCCESS
+
+    def _release_planner(self) -> None:
+        """Close the planning service (its worker processes and worlds)."""
+        planner, self.planner = self.planner, None
+        if planner is not None:
+            planner.close()
 
     def _publish_status(self, level: bytes, message: str) -> None:
         self._status.publish(DiagnosticStatus(

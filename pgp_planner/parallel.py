@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pgp_planner.pomcpow.domain import Action, Domain, History, ParticleBelief, State
-from pgp_planner.pomcpow.errors import NoFeasibleActionError
+from pgp_planner.pomcpow.errors import NoFeasibleActionError, ParticleDeprivationError
 from pgp_planner.pomcpow.hooks import ActionProposal, LeafEvaluator, RandomProposal
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.pomcpow.rng import FastRng
@@ -60,7 +60,9 @@ class SharedRootProposal:
 
 
 @dataclass(frozen=True)
-class _WorkerResult:
+class WorkerResult:
+    """One worker's root statistics, indexed like the shared root actions."""
+
     visits: np.ndarray
     value_sums: np.ndarray
     simulations: int
@@ -83,21 +85,55 @@ def _initialise(domain_factory: DomainFactory, proposal_factory: ProposalFactory
 
 def _search(belief: ParticleBelief, history: History | None, root_actions: list[Action],
             options: POMCPOWOptions, seed: int, num_simulations: int,
-            max_depth: int | None, deadline: float | None) -> _WorkerResult:
+            max_depth: int | None, deadline: float | None) -> WorkerResult:
     """One worker's share: a search whose root actions are the shared list."""
     domain = _worker["domain"]
     proposal = SharedRootProposal(root_actions, _worker["proposal"])  # type: ignore[arg-type]
     planner = POMCPOW(domain, options, proposal, _worker["evaluator"])  # type: ignore[arg-type]
     result = planner.search(belief, history, seed=seed, num_simulations=num_simulations,
                             max_depth=max_depth, deadline=deadline)
+    return root_statistics(result, len(root_actions))
+
+
+def root_statistics(result: SearchResult, count: int) -> WorkerResult:
+    """A worker search's root visits and value sums over the count shared root actions
+    (its root children are the first of them, in order)."""
     tree = result.tree
     children = tree.b_children[ROOT]
-    visits = np.zeros(len(root_actions), dtype=np.int64)
-    sums = np.zeros(len(root_actions))
+    visits = np.zeros(count, dtype=np.int64)
+    sums = np.zeros(count)
     visits[:len(children)] = tree.a_visits[children]
     sums[:len(children)] = tree.a_value_sum[children]
-    return _WorkerResult(visits, sums, result.simulations, result.max_depth,
-                         result.belief_nodes, result.action_nodes, result.stop_reason)
+    return WorkerResult(visits, sums, result.simulations, result.max_depth,
+                        result.belief_nodes, result.action_nodes, result.stop_reason)
+
+
+def draw_root_actions(domain: Domain, proposal: ActionProposal, belief: ParticleBelief,
+                      history: History | None, seed: int, count: int,
+                      tries: int) -> list[Action]:
+    """count root actions from one seed, each proposed for a live particle drawn by
+    weight, on a scratch tree that gains each action as a serial root would (a proposal
+    may depend on the children a node has, e.g. fetch_guide.GoalPlaceFirst); at most
+    count * tries proposal calls."""
+    live = [(s, float(w)) for s, w in zip(domain.belief_states(belief), belief.weights,
+                                          strict=True)
+            if w > 0.0 and not domain.is_terminal(s)]
+    if not live:
+        raise ParticleDeprivationError("no non-terminal particle with positive weight")
+    tree = SearchTree(history)
+    rng = FastRng([seed, 7])
+    weights = [w for _, w in live]
+    actions: list[Action] = []
+    for _ in range(count * tries):
+        if len(actions) == count:
+            break
+        action = proposal.propose(tree, ROOT, live[rng.weighted_index(weights)][0], rng)
+        if action is not None:
+            tree.add_action(ROOT, action)
+            actions.append(action)
+    if not actions:
+        raise NoFeasibleActionError("the proposal gave no root action")
+    return actions
 
 
 def worker_seed(seed: int, worker: int) -> int:
@@ -143,27 +179,11 @@ class ParallelPOMCPOW:
 
     def root_actions(self, belief: ParticleBelief, history: History | None, seed: int,
                      count: int) -> list[Action]:
-        """count root actions from one seed, each proposed for a particle drawn by weight."""
+        """count root actions from one seed (draw_root_actions)."""
         if self._domain is None:
             self._domain = self._domain_factory()
-        domain = self._domain
-        proposal = self._proposal_factory(domain)
-        tree = SearchTree(history)
-        rng = FastRng([seed, 7])
-        states = domain.belief_states(belief)
-        assert belief.weights is not None
-        weights = belief.weights.tolist()
-        actions: list[Action] = []
-        for _ in range(count * self.parallel.root_draw_tries):
-            if len(actions) == count:
-                break
-            state = states[rng.weighted_index(weights)]
-            action = proposal.propose(tree, ROOT, state, rng)
-            if action is not None:
-                actions.append(action)
-        if not actions:
-            raise NoFeasibleActionError("the proposal gave no root action")
-        return actions
+        return draw_root_actions(self._domain, self._proposal_factory(self._domain), belief,
+                                 history, seed, count, self.parallel.root_draw_tries)
 
     def search(self, belief: ParticleBelief, history: History | None = None, *,
                seed: int | None = None, num_simulations: int | None = None,
@@ -184,11 +204,11 @@ class ParallelPOMCPOW:
                                              deadline))
             for w, budget in enumerate(budgets)
         ]
-        results: list[_WorkerResult] = [job.get() for job in jobs]
-        return _merge(actions, results, history, time.monotonic() - start)
+        results: list[WorkerResult] = [job.get() for job in jobs]
+        return merge(actions, results, history, time.monotonic() - start)
 
 
-def _merge(actions: list[Action], results: list[_WorkerResult], history: History | None,
+def merge(actions: list[Action], results: list[WorkerResult], history: History | None,
            elapsed: float) -> SearchResult:
     """One SearchResult from the workers' root statistics."""
     visits = np.sum([r.visits for r in results], axis=0)

@@ -53,13 +53,18 @@ class PlannerConfig:
     target is a PLACE in the goal region (fetch_guide.GoalPlaceFirst); the unguided
     sampler goes there in half its draws anyway."""
 
+    workers: int = 1
+    """Processes a search runs on (parallel_service): 1 searches in the node's process; N
+    keeps N warm worker processes (each its own PyBullet world and networks) that split
+    every call's budget by root parallelism."""
+
     def __post_init__(self) -> None:
         if not 0.0 <= self.prior_fraction <= 1.0:
             raise ValueError("prior_fraction must be in [0, 1]")
         if not 0.0 <= self.rollout_mix <= 1.0:
             raise ValueError("rollout_mix must be in [0, 1]")
-        if self.check_every < 1 or self.max_simulations < 1:
-            raise ValueError("check_every and max_simulations must be >= 1")
+        if self.check_every < 1 or self.max_simulations < 1 or self.workers < 1:
+            raise ValueError("check_every, max_simulations and workers must be >= 1")
         if self.final_selection not in ("q", "visits"):
             raise ValueError("final_selection must be 'q' or 'visits'")
 

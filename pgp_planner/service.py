@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 from pgp_fetch import FetchConfig, FetchDomain, describe
 from pgp_planner.learning.fetch_guide import (
@@ -29,7 +30,11 @@ from pgp_planner.plan_request import (
 from pgp_planner.planner_config import PlannerConfig, check_method
 from pgp_planner.pomcpow import POMCPOW, ROOT, RandomProposal, SearchResult, SearchTree
 from pgp_planner.pomcpow.hooks import ActionProposal, MixedEvaluator, RolloutEvaluator
+from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.refused import AvoidRefused
+
+Hooks = dict[str, Any]
+"""POMCPOW's keyword hooks: "proposal" and "evaluator" (absent: the unguided ones)."""
 
 
 @dataclass(frozen=True)
@@ -100,9 +105,10 @@ class FetchPlanner:
                 f"can read (at most {readable} steps, {tokens} tokens)")
         return min(depth, readable - history_steps)
 
-    def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,
-             on_progress: Callable[[Progress], None] | None = None) -> SearchResult:
-        """Search from the request's belief; raises the core's typed errors."""
+    def prepare(self, request: PlanRequest) -> tuple[POMCPOWOptions, Hooks]:
+        """The search options and the POMCPOW hooks (proposal, evaluator) a request means;
+        raises the core's typed errors. A root-parallel worker builds the same from the
+        same request (parallel_service)."""
         self.check(request)
         fetch = self.domain.config
         remaining = max(1, fetch.horizon - len(request.history))
@@ -111,10 +117,7 @@ class FetchPlanner:
             scenario=self.config.scenario, method=request.method,
             check_every=self.config.check_every, max_depth=remaining,
             final_selection=self.config.final_selection)
-        deadline = None if request.deadline_s is None else time.monotonic() + request.deadline_s
-        report = None if on_progress is None else (
-            lambda tree, done: on_progress(progress_of(tree, done)))
-        hooks: dict = {}
+        hooks: Hooks = {}
         proposal: ActionProposal = RandomProposal(self.domain)
         if request.method != "unguided":
             guide = self.guide(request.method)
@@ -127,6 +130,19 @@ class FetchPlanner:
             hooks = {"proposal": proposal, "evaluator": evaluator}
         if request.refused:
             hooks["proposal"] = AvoidRefused(proposal, request.refused)
+        return options, hooks
+
+    def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,
+             on_progress: Callable[[Progress], None] | None = None) -> SearchResult:
+        """Search from the request's belief; raises the core's typed errors."""
+        options, hooks = self.prepare(request)
+        deadline = None if request.deadline_s is None else time.monotonic() + request.deadline_s
+        report = None if on_progress is None else (
+            lambda tree, done: on_progress(progress_of(tree, done)))
         return POMCPOW(self.domain, options, **hooks).search(
             request.belief, request.history, should_stop=should_stop, deadline=deadline,
             on_progress=report)
+
+    def close(self) -> None:
+        """Release the domain's PyBullet client."""
+        self.domain.close()

@@ -6,10 +6,10 @@ Run: .venv/bin/python scripts/benchmark_fetch.py [--steps 20] [--simulations 20]
 
 .venv/bin/python scripts/benchmark_fetch.py --calls 5 [--call-simulations 100]: only the
 planning calls, on the demo's first frame (unknown classes, scene seed 0, 20 particles;
-run it with OMP_NUM_THREADS=1, as the planner node runs): unguided serial (the
-baseline), unguided with 2 root-parallel workers (the pool kept warm across calls, as
-a planner keeps it) and PGP-guided serial with the shipped networks, each over --calls
-search seeds; wall and CPU seconds per call (median, max).
+run it with OMP_NUM_THREADS=1, as the planner node runs): unguided and PGP-guided (the
+shipped networks), each serial (the baseline) and on 2 root-parallel workers kept warm
+across calls (parallel_service, as the demo's planner runs), each over --calls search
+seeds; wall and CPU seconds per call (median, max).
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ from pgp_fetch import (
 )
 from pgp_fetch.scene import state_from_world
 from pgp_planner.fetch_episode import plan_fetch, run_fetch_episode
-from pgp_planner.parallel import ParallelOptions, ParallelPOMCPOW
+from pgp_planner.parallel_service import make_planner
 from pgp_planner.plan_request import PlanRequest
+from pgp_planner.planner_config import PlannerConfig
 from pgp_planner.pomcpow.domain import History
 from pgp_planner.pomcpow.rng import FastRng
-from pgp_planner.service import FetchPlanner, PlannerConfig
 from pgp_world import World
 
 
@@ -99,36 +99,29 @@ def _report(name: str, times: list[tuple[float, float]], note: str = "") -> None
 
 def planning_calls(calls: int, simulations: int, scenario: str = "unknown_classes",
                    scene_seed: int = 0) -> None:
-    """The three planning calls of issue 15's target, in one run."""
+    """The four planning calls of issue 15's targets, in one run: unguided and PGP, each
+    serial (the baseline) and on 2 warm root-parallel workers (PlannerConfig.workers,
+    as the demo's planner node runs)."""
     world = World()
     world.reset(scenario, scene_seed)
     start = state_from_world(world)
     world.close()
-    config = PlannerConfig(scenario=scenario, model_pgp="models/fetch/pgp_unknown")
-    planner = FetchPlanner(config)
-    belief = initial_belief(scenario, start.objects[1:], 20, np.random.default_rng(0),
-                            joints=start.joints, domain=planner.domain)
-    _, o0 = planner.domain.observe(start)
-    history = History([o0], [])
-
-    def request(method: str, seed: int) -> PlanRequest:
-        return PlanRequest(belief, history, simulations, None, method, seed)
-
-    planner.plan(PlanRequest(belief, history, 2, None, "pgp", 0))  # load the networks
-    for method in ("unguided", "pgp"):
-        times = [_timed(lambda m=method, s=seed: planner.plan(request(m, s)))
-                 for seed in range(1, calls + 1)]
-        _report(f"{method} serial, {simulations} sims", times)
-    options = planner.domain.config.search_options(
-        num_simulations=simulations, scenario=scenario, max_depth=planner.domain.config.horizon)
-    factory = partial(FetchDomain, planner.domain.config, scenario=scenario)
-    with ParallelPOMCPOW(factory, options, ParallelOptions(workers=2)) as pool:
-        pool.search(belief, history, seed=0, num_simulations=4)  # start the workers
-        times = [_timed(lambda s=seed: pool.search(belief, history, seed=s))
-                 for seed in range(1, calls + 1)]
-    _report(f"unguided 2 workers, {simulations} sims", times,
-            "(the workers' CPU is not counted)")
-    planner.domain.close()
+    for workers in (1, 2):
+        planner = make_planner(PlannerConfig(scenario=scenario, workers=workers,
+                                             model_pgp="models/fetch/pgp_unknown"))
+        belief = initial_belief(scenario, start.objects[1:], 20, np.random.default_rng(0),
+                                joints=start.joints, domain=planner.domain)
+        _, o0 = planner.domain.observe(start)
+        history = History([o0], [])
+        planner.plan(PlanRequest(belief, history, 2, None, "pgp", 0))  # warm the networks
+        for method in ("unguided", "pgp"):
+            requests = [PlanRequest(belief, history, simulations, None, method, seed)
+                        for seed in range(1, calls + 1)]
+            times = [_timed(partial(planner.plan, r)) for r in requests]
+            label = "serial" if workers == 1 else f"{workers} workers"
+            _report(f"{method} {label}, {simulations} sims", times,
+                    "" if workers == 1 else "(the workers' CPU is not counted)")
+        planner.close()
 
 
 def main() -> None:

@@ -4,6 +4,7 @@ its reason; /diagnostics carries every managed node's health."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -45,6 +46,11 @@ def test_the_launcher_brings_managed_nodes_up_and_they_serve(tmp_path: Path) -> 
         try:
             for name in ("pgp_perception", "pgp_planner"):
                 assert manager.state(name) == State.PRIMARY_STATE_ACTIVE, name
+            # queries from several threads at once, as the launcher's bring-up threads
+            # make them (own clients made and destroyed beside each other once killed one)
+            with ThreadPoolExecutor(4) as pool:
+                states = list(pool.map(manager.state, ["pgp_perception", "pgp_planner"] * 8))
+            assert states == [State.PRIMARY_STATE_ACTIVE] * 16
             statuses: list[DiagnosticStatus] = []
             latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
             client.node.create_subscription(DiagnosticStatus, "/pgp_planner/status",

@@ -31,12 +31,14 @@ MAX_QUEUE, MAX_PARTICLES = 4, 200
 PGP_MODEL = Path(__file__).resolve().parents[2] / "models" / "fetch" / "pgp_known"
 
 
-@pytest.fixture(scope="module")
-def planner(domain, tmp_path_factory) -> Iterator[NodeProcess]:
+@pytest.fixture(scope="module", params=[1, 2], ids=["serial", "2-workers"])
+def planner(domain, tmp_path_factory, request) -> Iterator[NodeProcess]:
+    """The node searching in its own process, and on 2 root-parallel workers (the demo's
+    setting): every contract below holds for both."""
     work = tmp_path_factory.mktemp("planner")
     node = NodeProcess("pgp_planner.node", "pgp_planner",
                        {"max_queue": MAX_QUEUE, "max_particles": MAX_PARTICLES,
-                        "model_pgp": str(PGP_MODEL),
+                        "model_pgp": str(PGP_MODEL), "workers": request.param,
                         "failed_request_dir": str(work / "failed_plans")},
                        domain.domain_id, work)
     node.failed_plans = work / "failed_plans"
@@ -77,7 +79,10 @@ def test_a_valid_goal_is_planned_with_statistics_and_feedback(client, valid_goal
     assert result.value == pytest.approx(best.q_value)
     assert result.action.type == best.action.type
     assert len(result.action.joint_goal) == 6
-    assert [f.feedback.simulations_done for f in feedback] == [1, 2]
+    done = [f.feedback.simulations_done for f in feedback]
+    # serial: after every simulation but the last; on workers: the merged count, sampled
+    assert done == sorted(set(done)) and done and 1 <= done[0] and done[-1] <= 3
+    assert all(len(f.feedback.best_action.joint_goal) == 6 for f in feedback)
 
 
 def _mutations():
