@@ -74,7 +74,7 @@ def _near(state: FetchState, truth: GroundTruthState, visible: list[int],
     return True
 
 
-def _show_target(world: World, rng: np.random.Generator) -> None:
+def show_target(world: World, rng: np.random.Generator) -> None:
     """Move the target (object 0) to where the camera sees it, clear of the rest."""
     truth = world.ground_truth()
     for _ in range(200):
@@ -92,7 +92,7 @@ def evaluate_belief(perception: Perception, generator: BeliefGenerator, scenes: 
                     tolerance: NearTolerance | None = None, progress: bool = True
                     ) -> dict[str, float]:
     """Half the scenes as the scenario makes them (target hidden), half with the target
-    moved into view."""
+    moved into view; the scenes are the generator's scenario's (its domain's)."""
     tol = tolerance or NearTolerance()
     camera_config = CameraConfig()
     camera = CameraModel.from_world_camera(camera_config)
@@ -102,9 +102,9 @@ def evaluate_belief(perception: Perception, generator: BeliefGenerator, scenes: 
     hidden_flags, short = [], 0
     try:
         for i in tqdm(range(scenes), desc="belief", disable=not progress):
-            world.reset("unknown_classes", first_seed + i)
+            world.reset(generator.domain.scenario, first_seed + i)
             if i % 2:
-                _show_target(world, rng)
+                show_target(world, rng)
             image = world.capture(camera_config)
             truth = world.ground_truth()
             visible = [k for k in range(len(truth.objects))

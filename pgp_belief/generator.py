@@ -23,7 +23,7 @@ import pybullet as p
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.visibility import sees_object
 from pgp_fetch import FetchDomain, FetchState, ObjectPose, face_grid_from_centre
-from pgp_perception.classes import CLASSES, TARGET_CLASSES
+from pgp_perception.classes import CLASSES, scenario_classes, scenario_target_classes
 from pgp_perception.geometry import CameraModel
 from pgp_world.config import CameraConfig
 from pgp_world.fixtures import SHELF_TOP
@@ -64,13 +64,14 @@ def object_pose(class_index: int, position: np.ndarray, yaw: float) -> ObjectPos
                       float(np.angle(np.exp(1j * yaw))), size)
 
 
-def draw_hidden_target(rng: np.random.Generator) -> ObjectPose:
-    """The prior of the hidden target: a tool class, uniform where scenes put targets,
-    any yaw (the rejection tests make it invisible, clear and graspable)."""
+def draw_hidden_target(rng: np.random.Generator, scenario: str) -> ObjectPose:
+    """The prior of the hidden target: one of the scenario's target classes (a tool, or
+    the known red cuboid), uniform where scenes put targets, any yaw (the rejection tests
+    make it invisible, clear and graspable)."""
     region = TARGET_REGION
     xy = np.asarray(region.center) + rng.uniform(-1.0, 1.0, 2) * region.half_extent
-    return object_pose(int(rng.choice(TARGET_CLASSES)), np.array([*xy, 0.0]),
-                       float(rng.uniform(-np.pi, np.pi)))
+    return object_pose(int(rng.choice(scenario_target_classes(scenario))),
+                       np.array([*xy, 0.0]), float(rng.uniform(-np.pi, np.pi)))
 
 
 def check_particle(domain: FetchDomain, state: FetchState, looks_red: Sequence[bool | None],
@@ -139,11 +140,17 @@ class BeliefGenerator:
         self.domain, self.config = domain, config or GeneratorConfig()
         self.camera = camera or CameraConfig()
         self._camera = CameraModel.from_world_camera(self.camera)
+        self._classes = np.zeros(len(CLASSES), dtype=bool)
+        self._classes[list(scenario_classes(domain.scenario))] = True
 
     def _draw_object(self, evidence: ObjectEvidence, rng: np.random.Generator
                      ) -> ObjectPose | None:
-        probs = evidence.probabilities / evidence.probabilities.sum()
-        label = int(rng.choice(len(probs), p=probs))
+        """A pose of one of the scenario's classes (None when the evidence gives those
+        no probability or the drawn class no pose sample)."""
+        probs = np.where(self._classes, evidence.probabilities, 0.0)
+        if probs.sum() <= 0.0:
+            return None
+        label = int(rng.choice(len(probs), p=probs / probs.sum()))
         samples = [s for s in evidence.poses if s.class_index == label]
         if not samples:
             return None
@@ -173,14 +180,16 @@ class BeliefGenerator:
         joints = REST_POSITIONS.copy() if joints is None else np.asarray(joints, dtype=float)
         candidates = [self._candidates(e, rng) for e in evidence]
         if any(not c for c in candidates):
-            raise BeliefGenerationError("an object has no pose samples for its classes")
+            raise BeliefGenerationError(
+                f"an object has no pose samples for its classes among the "
+                f"{self.domain.scenario} scenario's")
         hidden = cfg.hidden_target and not any(e.looks_red for e in evidence)
         roles = [e.looks_red for e in evidence] + ([None] if hidden else [])
         particles: list[FetchState] = []
         for _ in range(cfg.max_draws):
             objects = [c[int(rng.integers(len(c)))] for c in candidates]
             if hidden:
-                objects.append(draw_hidden_target(rng))
+                objects.append(draw_hidden_target(rng, self.domain.scenario))
             state = FetchState(tuple(objects), -1, joints)
             self.domain.show(state)
             if hidden and sees_object(self.domain.world, len(objects) - 1, objects[-1],

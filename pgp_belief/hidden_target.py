@@ -38,7 +38,7 @@ from pgp_belief.generator import (
 from pgp_belief.visibility import sees_object
 from pgp_fetch import PICK, FetchAction, FetchDomain, FetchState, ObjectPose
 from pgp_fetch.scene import object_class
-from pgp_perception.classes import TARGET_CLASSES, index_of_world_class
+from pgp_perception.classes import index_of_world_class, scenario_target_classes
 from pgp_perception.geometry import CameraModel
 from pgp_world.fixtures import in_goal_square
 from pgp_world.scene_generation import TARGET_REGION
@@ -147,7 +147,8 @@ class HiddenTargetMove:
     # --- tests of one candidate --------------------------------------------------------------
     def _redraw(self, state: FetchState, index: int, rng: np.random.Generator) -> FetchState:
         for _ in range(self.config.draws):
-            candidate = with_object(state, index, draw_hidden_target(rng))
+            candidate = with_object(state, index,
+                                    draw_hidden_target(rng, self.domain.scenario))
             if self._consistent(candidate, index):
                 state = candidate
                 break
@@ -168,7 +169,7 @@ class HiddenTargetMove:
             return None
         index = index_of_world_class(object_class(pose.class_name, pose.size))
         if rng.random() < cfg.walk_class_switch:
-            index = int(rng.choice(TARGET_CLASSES))
+            index = int(rng.choice(scenario_target_classes(self.domain.scenario)))
         return object_pose(index, np.array([*xy, 0.0]), pose.yaw + rng.normal(0.0, cfg.walk_yaw))
 
     def _consistent(self, state: FetchState, index: int) -> bool:

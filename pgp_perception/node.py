@@ -51,8 +51,6 @@ from pgp_world.records import CameraIntrinsics
 class PerceptionNodeConfig:
     """Parameters of the node besides the core's PerceptionConfig."""
 
-    scenario: str = "unknown_classes"
-    """The graph's shared scenario (reported; the detector covers every class)."""
     camera: CameraConfig = field(default_factory=CameraConfig)
     """The camera's pose (the graph's shared camera); its optical frame is the images'."""
     world_frame: str = "world"

@@ -11,6 +11,13 @@ With refine_poses (the default), a few of the estimator's samples per class are 
 to the cloud against the class's exact shape (refine.py); the poses handed on are drawn
 from those fits by their shape likelihood, and p(c | o) is multiplied by each class's best
 shape likelihood, which tells apart the box sizes the detector confuses.
+
+Only the scenario's classes (classes.scenario_classes) are reported. Known-class scenes
+hold shapes the detector was not trained on (one red and several green cuboids of known
+sizes): there the detector only segments, the colour gives the class, and the class's
+exact cuboid is fitted to the points from the starts of the detector's likeliest class of
+that colour (its estimator's samples and the points' centroid pushed back); without this
+the belief stood a 12 cm box where an 8 cm one was and the cup probed above it.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import binary_erosion
 
-from pgp_perception.classes import CLASSES
+from pgp_perception.classes import CLASSES, DETECTOR_CLASSES, scenario_classes
 from pgp_perception.detector.data import rgbd_tensor
 from pgp_perception.detector.mc_dropout import MCDropoutDetector, ObjectDetection, load_detector
 from pgp_perception.geometry import CameraModel, masked_cloud
@@ -43,6 +50,8 @@ from pgp_world.transforms import quaternion_yaw, yaw_quaternion
 class PerceptionConfig:
     """Inference settings of the perception node."""
 
+    scenario: str = "unknown_classes"
+    """The graph's shared scenario: which classes perception reports (scenario_classes)."""
     detector_path: str = "models/perception/detector.pt"
     pose_path: str = "models/perception/pose.pt"
     mc_samples: int = 8
@@ -78,6 +87,12 @@ class PerceptionConfig:
     refined_position_std: float = 0.003
     refined_yaw_std_deg: float = 2.0
     """Jitter (m, degrees) of the poses drawn from the fits."""
+
+    def __post_init__(self) -> None:
+        classes = scenario_classes(self.scenario)  # ValueError for an unknown scenario
+        if not self.refine_poses and max(classes) >= len(DETECTOR_CLASSES):
+            raise ValueError(f"{self.scenario} needs refine_poses: its classes have no "
+                             "pose estimator, only the fit of their exact shape")
 
 
 @dataclass(frozen=True)
@@ -125,6 +140,7 @@ class Perception:
                  config: PerceptionConfig) -> None:
         self.detector, self.poses, self.config = detector, poses, config
         self.refine_config = RefineConfig()
+        self._classes = scenario_classes(config.scenario)
 
     @classmethod
     def load(cls, config: PerceptionConfig, root: Path = Path()) -> Perception:
@@ -144,7 +160,8 @@ class Perception:
             colour = rgb[mask].astype(float).mean(axis=0) if mask.any() else np.zeros(3)
             looks_red = bool(target_coloured(colour))
             cloud = self._cloud(depth, mask, cfg.erode_pixels, camera)
-            candidates = np.flatnonzero(d.probabilities >= cfg.min_class_probability)
+            prior = self._class_prior(d.probabilities, looks_red)
+            candidates = np.flatnonzero(prior >= cfg.min_class_probability)
             poses: list[PoseHypothesis] = []
             shape_fit: dict[int, float] = {}
             if len(cloud) < cfg.min_points:
@@ -159,9 +176,12 @@ class Perception:
                 core = self._cloud(depth, mask, cfg.refine_erode_pixels, camera)
                 core = core if len(core) >= cfg.min_points else cloud
                 silhouette = self._cloud(depth, mask, cfg.silhouette_erode_pixels, camera)
-                same_role = [i for i, c in enumerate(CLASSES) if c.is_target == looks_red]
+                same_role = [i for i in self._classes if CLASSES[i].is_target == looks_red]
+                starts = _start_class(d.probabilities, looks_red)
                 for c in sorted({*map(int, candidates), *same_role}):
-                    fits = self._fits(cloud, core, silhouette, c, near_depth, camera, rng)
+                    start = c if c < len(DETECTOR_CLASSES) else starts
+                    fits = self._fits(cloud, core, silhouette, c, start, near_depth, camera,
+                                      rng)
                     shape_fit[c] = max(f.class_log_likelihood for f in fits)
                     positions, yaws = draw_poses(fits, cfg.poses_per_class,
                                                  cfg.refined_position_std,
@@ -169,10 +189,24 @@ class Perception:
                     poses += [PoseHypothesis(c, position, yaw_quaternion(yaw), 1.0)
                               for position, yaw in zip(positions, yaws, strict=True)]
             probabilities = fuse_class_probabilities(
-                d.probabilities, shape_fit, self.refine_config.shape_outlier_probability)
+                prior, shape_fit, self.refine_config.shape_outlier_probability)
             objects.append(PerceivedObject(d.box, d.score, probabilities, d.probabilities, mask,
                                            looks_red, tuple(poses)))
         return objects
+
+    def _class_prior(self, detector: np.ndarray, looks_red: bool) -> np.ndarray:
+        """p(c | o) before the shapes, over CLASSES: the detector's, kept to the scenario's
+        classes; uniform over the scenario's classes of the object's colour where the
+        detector has no label for them (known-class scenes)."""
+        prior = np.zeros(len(CLASSES))
+        prior[:len(detector)] = detector
+        keep = np.zeros(len(CLASSES), dtype=bool)
+        keep[list(self._classes)] = True
+        prior[~keep] = 0.0
+        if prior.sum() <= 0.0:
+            role = [i for i in self._classes if CLASSES[i].is_target == looks_red]
+            prior[role or list(self._classes)] = 1.0
+        return prior / prior.sum()
 
     def _cloud(self, depth: np.ndarray, mask: np.ndarray, erode: int,
                camera: CameraModel) -> np.ndarray:
@@ -182,10 +216,12 @@ class Perception:
                             camera)
 
     def _fits(self, cloud: np.ndarray, core: np.ndarray, silhouette: np.ndarray,
-              class_index: int, near_depth: np.ndarray, camera: CameraModel,
-              rng: np.random.Generator) -> list[Fit]:
+              class_index: int, start_class: int, near_depth: np.ndarray,
+              camera: CameraModel, rng: np.random.Generator) -> list[Fit]:
         """ICP fits of the class's shape to the mask's core points, started from the
-        estimator's samples on the whole cloud, its mode turned by quarter turns, and the
+        estimator's samples of start_class (a detector class: the class itself, or the
+        detector's likeliest of the same colour for a class without an estimator) on the
+        whole cloud, its mode turned by quarter turns, and the
         points' centroid pushed back along the view by half the class's smaller width (in
         case the estimator is far off) at the mode's four quarter turns; all standing on
         the middle shelf (the scenes' objects stand upright there, and the belief snaps
@@ -193,7 +229,7 @@ class Perception:
         silhouette_erode_pixels)."""
         cfg = self.config
         shape = CLASSES[class_index].world_class
-        s: PoseSamples = self.poses.sample(cloud, class_index, cfg.refine_starts, rng,
+        s: PoseSamples = self.poses.sample(cloud, start_class, cfg.refine_starts, rng,
                                            cfg.rotation_temperature, cfg.position_std_scale)
         mode_yaw = quaternion_yaw(s.mode_quaternion)
         turns = np.pi / 2 * np.arange(4)
@@ -208,3 +244,9 @@ class Perception:
         return refine(core, shape, positions, yaws, near_depth,
                       camera, self.refine_config, rng, silhouette)
 
+
+
+def _start_class(detector: np.ndarray, looks_red: bool) -> int:
+    """The detector's likeliest class of the object's colour role."""
+    role = [i for i, c in enumerate(DETECTOR_CLASSES) if c.is_target == looks_red]
+    return max(role, key=lambda i: float(detector[i]))

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from pgp_perception.classes import CLASS_NAMES
+from pgp_perception.classes import DETECTOR_CLASS_NAMES
 from pgp_perception.synthetic import SceneSample, SceneSynthesizer, SyntheticConfig
 from pgp_ros.version import code_version
 
@@ -86,7 +86,7 @@ def generate(directory: Path, num_scenes: int, seed: int, config: SyntheticConfi
     finally:
         synthesizer.close()
     manifest = Manifest(num_scenes, seed, shards, dataclasses.asdict(config),
-                        list(CLASS_NAMES), max_objects, code_version())
+                        list(DETECTOR_CLASS_NAMES), max_objects, code_version())
     manifest.write(directory)
     return manifest
 

@@ -1,6 +1,7 @@
 """Evaluate the belief generator on held-out scenes (real renders, trained perception).
 
 python scripts/evaluate_belief.py [--scenes 40] [--first-seed 100000] [--particles 32]
+    [--scenario unknown_classes|known_classes]
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from pgp_perception.pipeline import Perception, PerceptionConfig
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--scenes", type=int, default=40)
+    parser.add_argument("--scenario", default="unknown_classes",
+                        choices=("unknown_classes", "known_classes"))
     parser.add_argument("--first-seed", type=int, default=100_000)
     parser.add_argument("--particles", type=int, default=32)
     parser.add_argument("--detector", default="models/perception/detector.pt")
@@ -31,10 +34,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     perception = Perception.load(PerceptionConfig(
-        detector_path=args.detector, pose_path=args.pose,
+        scenario=args.scenario, detector_path=args.detector, pose_path=args.pose,
         rotation_temperature=args.rotation_temperature,
         position_std_scale=args.position_std_scale))
-    generator = BeliefGenerator(FetchDomain(scenario="unknown_classes"),
+    generator = BeliefGenerator(FetchDomain(scenario=args.scenario),
                                 GeneratorConfig(n_particles=args.particles))
     report = evaluate_belief(perception, generator, args.scenes, args.first_seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)

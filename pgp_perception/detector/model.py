@@ -21,7 +21,7 @@ from torchvision.models.detection.mask_rcnn import MaskRCNNHeads, MaskRCNNPredic
 from torchvision.ops import MultiScaleRoIAlign
 from torchvision.ops.feature_pyramid_network import FeaturePyramidNetwork, LastLevelMaxPool
 
-from pgp_perception.classes import CLASSES
+from pgp_perception.classes import DETECTOR_CLASSES
 
 IMAGE_MEAN = (0.5, 0.5, 0.5, 0.4)
 IMAGE_STD = (0.25, 0.25, 0.25, 0.2)
@@ -53,7 +53,7 @@ class DetectorConfig:
 
     @property
     def num_classes(self) -> int:
-        return len(CLASSES) + 1
+        return len(DETECTOR_CLASSES) + 1
 
 
 class _ConvBlock(nn.Sequential):

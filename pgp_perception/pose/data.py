@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from pgp_perception.classes import CLASSES
+from pgp_perception.classes import CLASSES, DETECTOR_CLASSES
 from pgp_perception.geometry import CameraModel, masked_cloud
 from pgp_perception.pose.bins import RotationBins
 from pgp_perception.shards import Manifest, read_scenes
@@ -46,7 +46,7 @@ def collect_instances(directory: Path, min_points: int,
                       limit: int | None = None) -> dict[int, list[Instance]]:
     """Per class index, every object with at least min_points valid depth pixels."""
     camera = scene_camera(directory)
-    instances: dict[int, list[Instance]] = {i: [] for i in range(len(CLASSES))}
+    instances: dict[int, list[Instance]] = {i: [] for i in range(len(DETECTOR_CLASSES))}
     for n, scene in enumerate(read_scenes(directory)):
         if limit is not None and n >= limit:
             break

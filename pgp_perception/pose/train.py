@@ -14,7 +14,7 @@ from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
 from pgp_perception.checkpoint import save_checkpoint
-from pgp_perception.classes import CLASSES
+from pgp_perception.classes import DETECTOR_CLASSES
 from pgp_perception.pose.bins import RotationBins
 from pgp_perception.pose.data import PoseAugment, PoseDataset, collect_instances, scene_camera
 from pgp_perception.pose.model import PointNetPose, PoseConfig
@@ -92,7 +92,7 @@ def train_pose(data: Path, out: Path, base: PoseConfig, config: PoseTrainConfig,
     bins = RotationBins.yaw(base.num_bins)
     writer = SummaryWriter(str(log_dir)) if log_dir is not None else None
     states, configs, losses, counts = {}, {}, {}, {}
-    for index, perception_class in enumerate(CLASSES):
+    for index, perception_class in enumerate(DETECTOR_CLASSES):
         model_config = dataclasses.replace(base, class_name=perception_class.name)
         model = PointNetPose(model_config)
         dataset = PoseDataset(instances[index], index, bins, base.num_points, camera.position,

@@ -10,10 +10,12 @@ import numpy as np
 
 from pgp_belief.hypotheses import ObjectEvidence, PoseSample
 from pgp_fetch.scene import object_class
-from pgp_perception.classes import CLASSES, index_of_world_class
+from pgp_perception.classes import CLASSES, index_of_world_class, scenario_classes
 from pgp_world import World
 from pgp_world.records import GroundTruthState
 from pgp_world.transforms import quaternion_to_matrix
+
+UNKNOWN = scenario_classes("unknown_classes")
 
 
 def true_yaw(orientation: np.ndarray) -> float:
@@ -28,10 +30,11 @@ def evidence_of(truth: GroundTruthState, rng: np.random.Generator, visible: list
     for i in visible:
         o = truth.objects[i]
         c = index_of_world_class(object_class(o.class_name, o.size))
-        probs = np.full(len(CLASSES), (1 - confidence) / (len(CLASSES) - 1))
+        probs = np.zeros(len(CLASSES))  # perception reports the scenario's classes only
+        probs[list(UNKNOWN)] = (1 - confidence) / (len(UNKNOWN) - 1)
         probs[c] = confidence
         poses = []
-        for k in range(len(CLASSES)):
+        for k in UNKNOWN:
             poses += [PoseSample(k, o.position + rng.normal(0, 0.002, 3),
                                  true_yaw(o.orientation) + rng.normal(0, 0.03), 1.0)
                       for _ in range(samples)]

@@ -24,7 +24,7 @@ from pgp_fetch.domain import FetchDomain
 from pgp_fetch.sampling import DOWN
 from pgp_fetch.scene import object_class
 from pgp_fetch.types import FetchState, ObjectPose
-from pgp_perception.classes import CLASSES, index_of_world_class
+from pgp_perception.classes import CLASSES, index_of_world_class, scenario_classes
 from pgp_perception.messages import detection_array
 from pgp_perception.pipeline import PerceivedObject, PoseHypothesis
 from pgp_ros.action_client import RaceFreeActionClient
@@ -71,8 +71,9 @@ def _perceived(truth, image) -> list[PerceivedObject]:
     for k in (1, 2):
         o = truth.objects[k]
         c = index_of_world_class(object_class(o.class_name, o.size))
-        probs = np.full(len(CLASSES), 0.02)
-        probs[c] = 1.0 - 0.02 * (len(CLASSES) - 1)
+        probs = np.zeros(len(CLASSES))  # perception reports the scenario's classes only
+        probs[list(scenario_classes("unknown_classes"))] = 0.02
+        probs[c] = 1.0 - 0.02 * (len(scenario_classes("unknown_classes")) - 1)
         mask = image.segmentation == k
         v, u = np.nonzero(mask)
         poses = tuple(PoseHypothesis(c, o.position, o.orientation, 1.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pgp_perception.augment import AugmentConfig, augment_depth, augment_rgb
-from pgp_perception.classes import CLASSES
+from pgp_perception.classes import CLASSES, DETECTOR_CLASSES
 from pgp_perception.detector.data import DetectionDataset, detection_targets
 from pgp_perception.shards import Manifest, generate, read_scenes
 from pgp_perception.synthetic import SceneSynthesizer, SyntheticConfig
@@ -24,7 +24,7 @@ def test_shards_round_trip_and_manifest(tmp_path):
     assert manifest.shards == ["shard_0000.npz", "shard_0001.npz", "shard_0002.npz"]
     read_back = Manifest.read(tmp_path)
     assert read_back.num_scenes == 5 and read_back.config["width"] == 80
-    assert read_back.class_names == [c.name for c in CLASSES]
+    assert read_back.class_names == [c.name for c in DETECTOR_CLASSES]
     scenes = list(read_scenes(tmp_path))
     assert len(scenes) == 5
     first = scenes[0]

@@ -81,7 +81,7 @@ def test_a_valid_goal_is_planned_with_statistics_and_feedback(client, valid_goal
     assert len(result.action.joint_goal) == 6
     done = [f.feedback.simulations_done for f in feedback]
     # serial: after every simulation but the last; on workers: the merged count, sampled
-    assert done == sorted(set(done)) and done and 1 <= done[0] and done[-1] <= 3
+    assert done == sorted(set(done)) and done and done[0] >= 1 and done[-1] <= 3
     assert all(len(f.feedback.best_action.joint_goal) == 6 for f in feedback)
 
 
