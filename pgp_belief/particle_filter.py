@@ -35,10 +35,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pgp_belief.generator import BeliefGenerationError, BeliefGenerator
+from pgp_belief.generator import BeliefGenerationError, BeliefGenerator, object_pose
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.observation import CloudConfig, foreground_cloud
 from pgp_fetch import PICK, FetchAction, FetchState, read_state, role_chamfer
+from pgp_perception.classes import CLASSES, scenario_classes
 from pgp_perception.geometry import CameraModel
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.resampling import systematic_resample
@@ -89,16 +90,31 @@ class FilterResult:
     particles are the propagated ones that best explain the image alone."""
 
 
+def _near_held(e: ObjectEvidence, held_position: np.ndarray, radius: float) -> bool:
+    """Whether detection e is the held object hanging in view (its pose samples' median
+    within radius of the held object, in xy)."""
+    if not e.poses:
+        return False
+    xy = np.median(np.array([p.position[:2] for p in e.poses]), axis=0)
+    return bool(np.linalg.norm(xy - held_position[:2]) <= radius)
+
+
 def _without_held(evidence: Sequence[ObjectEvidence], held_position: np.ndarray,
                   radius: float) -> list[ObjectEvidence]:
     """The detections that are not the held object (see held_detection_radius)."""
-    kept = []
-    for e in evidence:
-        xy = np.median(np.array([p.position[:2] for p in e.poses]), axis=0) if e.poses \
-            else None
-        if xy is None or np.linalg.norm(xy - held_position[:2]) > radius:
-            kept.append(e)
-    return kept
+    return [e for e in evidence if not _near_held(e, held_position, radius)]
+
+
+def held_colour(evidence: Sequence[ObjectEvidence], state: FetchState,
+                radius: float) -> bool | None:
+    """Whether the object on the cup of state looks red (True), green (False) or was not
+    seen (None), by the detections hanging where state holds it."""
+    if state.held < 0:
+        return None
+    roles = {e.looks_red for e in evidence
+             if e.looks_red is not None
+             and _near_held(e, state.objects[state.held].position, radius)}
+    return roles.pop() if len(roles) == 1 else None
 
 
 class ParticleFilter:
@@ -134,12 +150,17 @@ class ParticleFilter:
         return next_state
 
     def log_likelihood(self, state: FetchState, observed: np.ndarray,
-                       grasp_contact: bool) -> tuple[float, float]:
-        """(log Z(o | s'), Chamfer distance) for the state the World shows now."""
+                       grasp_contact: bool, held_red: bool | None = None
+                       ) -> tuple[float, float]:
+        """(log Z(o | s'), Chamfer distance) for the state the World shows now; held_red
+        is the colour the camera sees on the cup (held_colour; None: not seen)."""
         distance = role_chamfer(observed, self.particle_cloud(), self.config.empty_distance)
         # A failed state cannot go on; a succeeded one (the target released on the goal)
-        # is the world the executor hopes for and must not be ruled out.
-        if grasp_contact != (state.held >= 0) or state.failed:
+        # is the world the executor hopes for and must not be ruled out. A particle
+        # whose held object has the other colour than the one hanging in view holds
+        # the wrong object (a blind PICK of the hidden target that lifted a box).
+        if grasp_contact != (state.held >= 0) or state.failed or (
+                held_red is not None and state.objects[state.held].is_target != held_red):
             return -math.inf, distance
         return -(distance**2) / (2 * self.config.chamfer_sigma**2), distance
 
@@ -158,7 +179,9 @@ class ParticleFilter:
             if should_stop():
                 raise UpdateStopped(f"stopped after {done} of {len(particles)} particles")
             moved.append(self.propagate(state, action, int(rng.integers(2**31))))
-            log, distance = self.log_likelihood(moved[-1], observed, frame.grasp_contact)
+            held_red = held_colour(evidence, moved[-1], cfg.held_detection_radius)
+            log, distance = self.log_likelihood(moved[-1], observed, frame.grasp_contact,
+                                                held_red)
             logs.append(log)
             distances.append(distance)
             on_progress("propagate", done + 1, len(particles))
@@ -256,6 +279,8 @@ class ParticleFilter:
             moved, logs, agree = [self._grasped(moved[0], action.object_index)], \
                 np.zeros(1), [0]
         best = moved[max(agree, key=lambda i: logs[i])] if agree else moved[0]
+        if agree and best.held >= 0:
+            best = self._held_as_seen(best, evidence)
         carried = [i for i, o in enumerate(best.objects)
                    if i == best.held or self._on_goal(o.position)] if agree else []
         if agree and best.held >= 0:
@@ -274,6 +299,32 @@ class ParticleFilter:
             objects = (*state.objects, *(best.objects[i] for i in carried))
             out.append(self.domain.observe(FetchState(objects, held, best.joints))[0])
         return out
+
+    def _held_as_seen(self, state: FetchState, evidence: Sequence[ObjectEvidence]
+                      ) -> FetchState:
+        """state, its held object of the colour hanging in view: when the camera sees the
+        other colour on the cup, the held object becomes the likeliest class of that
+        colour in the detection (its top still at the cup), so a box lifted by a blind
+        PICK of the hidden target is no longer believed the target (demo seeds 16, 19
+        placed it on the goal and believed the task done)."""
+        radius = self.config.held_detection_radius
+        seen = held_colour(evidence, state, radius)
+        held = state.objects[state.held]
+        if seen is None or held.is_target == seen:
+            return state
+        detection = next(e for e in evidence if e.looks_red == seen
+                         and _near_held(e, held.position, radius))
+        allowed = scenario_classes(self.domain.scenario)
+        roles = [c for c in allowed if CLASSES[c].is_target == seen]
+        if not roles:
+            return state
+        label = max(roles, key=lambda c: float(detection.probabilities[c]))
+        shape = object_pose(label, held.position, held.yaw)
+        top = float(held.position[2] + held.size[2] / 2)
+        lifted = dataclasses.replace(shape, position=np.array(
+            [*held.position[:2], top - shape.size[2] / 2]))
+        objects = tuple(lifted if i == state.held else o for i, o in enumerate(state.objects))
+        return dataclasses.replace(state, objects=objects, cloud=None)
 
     def _grasped(self, state: FetchState, index: int) -> FetchState:
         """state with object index hanging on the cup at the state's joints."""

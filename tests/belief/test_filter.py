@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 
 from pgp_belief.generator import BeliefGenerationError, BeliefGenerator, GeneratorConfig
+from pgp_belief.observation import foreground_cloud
 from pgp_belief.particle_filter import (
     FilterConfig,
     ObservedFrame,
     ParticleFilter,
+    held_colour,
 )
 from pgp_fetch.domain import FetchDomain
 from pgp_fetch.sampling import DOWN, sample_pick
@@ -213,6 +215,46 @@ def test_a_held_box_hanging_in_view_is_not_also_stood_on_the_shelf(setting):
         near = [o for o in state.objects
                 if np.linalg.norm(o.position[:2] - held_xy) < 0.03 and not o.is_target]
         assert len(near) == 1 and state.objects[state.held] is near[0]
+
+
+def _holding_the_target_over(particles, box: ObjectPose, real) -> list[FetchState]:
+    """The particles after a blind PICK of the hidden target (their last object) that
+    they believe lifted it at the box's place: the target on the cup there."""
+    holding = []
+    for state in particles:
+        target = state.objects[-1]
+        tip = np.array([box.position[0], box.position[1], 0.85])
+        joints = real.world.inverse_kinematics(tip, DOWN)
+        assert joints is not None
+        lifted = ObjectPose(target.class_name, True, tip - [0.0, 0.0, target.size[2] / 2],
+                            target.yaw, target.size)
+        holding.append(FetchState((*state.objects[:-1], lifted), len(state.objects) - 1,
+                                  joints))
+    return holding
+
+
+def test_a_green_object_on_the_cup_rules_out_holding_the_target(setting):
+    """Demo seeds 16 and 19: a blind PICK of the hidden target lifted a box, the belief
+    held the target, and the robot placed the box on the goal as if done. The colour
+    hanging in view now contradicts a held target."""
+    filt, particles, evidence, _, frame, real = setting
+    box = particles[0].objects[0]
+    holding = _holding_the_target_over(particles, box, real)
+    radius = filt.config.held_detection_radius
+    assert held_colour(evidence, holding[0], radius) is False
+    real.show(holding[0])
+    observed = foreground_cloud(frame.rgb, frame.depth, filt.camera, filt.config.cloud)
+    assert filt.log_likelihood(holding[0], observed, True, False)[0] == -math.inf
+    assert math.isfinite(filt.log_likelihood(holding[0], observed, True, None)[0])
+    fresh = filt._fresh(evidence, holding, np.zeros(len(holding)), frame, 3,
+                        np.random.default_rng(7))
+    assert fresh
+    for state in fresh:
+        held = state.objects[state.held]
+        assert not held.is_target and held.class_name == "box"
+        assert np.linalg.norm(held.position[:2] - box.position[:2]) < 0.03
+        assert sum(o.is_target for o in state.objects) == 1  # a hidden target again
+        assert len(state.objects) == len(holding[0].objects)  # the lifted box, not its twin
 
 
 def test_a_grasp_no_particle_expected_puts_the_picked_object_on_the_cup(setting):
