@@ -5,7 +5,8 @@ Each episode is pgp_launch.demo.run_demo_episode with `make run`'s settings (the
 graph YAML; method pgp, 60 simulations, 8 steps, a bag recorded unless --no-record), in a
 fresh graph. One CSV row per episode; rerunning with the same CSV skips the episodes it
 already holds, so a killed batch continues. The summary (fetched k of n with a Wilson 95%
-interval, false claims, wall and planning times) is printed and written beside the CSV.
+interval, false claims, wall and planning times) of the episodes asked for is printed, and
+that of every row in the CSV is written beside it.
 See docs/demo_evaluation.md.
 
     .venv/bin/python scripts/evaluate_demo.py --scenario unknown_classes --seeds 0-19
@@ -102,7 +103,10 @@ def main(argv: list[str] | None = None) -> int:
     if not rows:
         print("no episodes to summarize")
         return 1
-    text = write_summary(args.csv, summarize(rows))
+    # the file beside the CSV covers every row in it (batches of several scenarios
+    # append to one CSV); the terminal shows the episodes asked for
+    write_summary(args.csv, summarize(read_rows(args.csv)))
+    text = "\n".join(line.line() for line in summarize(rows)) + "\n"
     print(f"\nsummary of {len(rows)} episodes ({args.csv}):\n{text}", end="")
     return 0
 
