@@ -153,13 +153,14 @@ def test_csv_round_trip_and_resume_keys(tmp_path: Path) -> None:
     assert episode_key("known_classes", 0, "pgp", 60, True) not in keys
 
 
-def test_a_rerun_skips_the_episodes_in_the_csv(tmp_path: Path,
-                                               monkeypatch: pytest.MonkeyPatch) -> None:
-    """The CLI runs only the missing episodes and summarizes all the requested ones."""
+def test_a_rerun_skips_the_episodes_in_the_csv(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """The CLI runs only the missing episodes, prints the summary of the requested ones
+    and writes that of every row in the CSV beside it."""
     evaluate = _load_script("evaluate_demo")
     path = tmp_path / "demo_eval.csv"
     append_row(path, episode_row(record(0)))
-    append_row(path, episode_row(record(7)))  # not requested below: not summarized
+    append_row(path, episode_row(record(7)))  # not requested below: only in the file
     ran: list[int] = []
 
     def fake_episode(settings: DemoSettings, echo=None, announce=None) -> EpisodeRecord:
@@ -176,8 +177,10 @@ def test_a_rerun_skips_the_episodes_in_the_csv(tmp_path: Path,
     crashed = rows[-1]
     assert crashed["success"] == "false" and crashed["target_in_goal"] == ""
     assert "did not run" in crashed["error_msg"] and "timed out" in crashed["error_msg"]
+    printed = capsys.readouterr().out
+    assert "fetched 1 of 3" in printed and "false claims 1" in printed
     text = summary_paths(path)[0].read_text()
-    assert "fetched 1 of 3" in text and "false claims 1" in text
+    assert "fetched 2 of 4" in text and "false claims 1" in text
     ran.clear()
     assert evaluate.main(["--seeds", "0-2", "--csv", str(path)]) == 0
     assert ran == []  # everything already there
