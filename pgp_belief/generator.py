@@ -23,7 +23,7 @@ import pybullet as p
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.visibility import sees_object
 from pgp_fetch import FetchDomain, FetchState, ObjectPose, face_grid_from_centre
-from pgp_perception.classes import CLASSES, scenario_classes, scenario_target_classes
+from pgp_perception.classes import CLASSES, scenario_mask, scenario_target_classes
 from pgp_perception.geometry import CameraModel
 from pgp_world.config import CameraConfig
 from pgp_world.fixtures import SHELF_TOP
@@ -140,8 +140,7 @@ class BeliefGenerator:
         self.domain, self.config = domain, config or GeneratorConfig()
         self.camera = camera or CameraConfig()
         self._camera = CameraModel.from_world_camera(self.camera)
-        self._classes = np.zeros(len(CLASSES), dtype=bool)
-        self._classes[list(scenario_classes(domain.scenario))] = True
+        self._classes = scenario_mask(domain.scenario)
 
     def _draw_object(self, evidence: ObjectEvidence, rng: np.random.Generator
                      ) -> ObjectPose | None:

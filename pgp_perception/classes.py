@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from pgp_world.objects import (
     DRILL,
     DRIVER,
@@ -76,6 +78,13 @@ def scenario_classes(scenario: str) -> tuple[int, ...]:
     except KeyError:
         raise ValueError(f"unknown scenario {scenario!r}; known: "
                          f"{', '.join(_SCENARIO_CLASSES)}") from None
+
+
+def scenario_mask(scenario: str) -> np.ndarray:
+    """(len(CLASSES),) bool: True at the scenario's classes."""
+    mask = np.zeros(len(CLASSES), dtype=bool)
+    mask[list(scenario_classes(scenario))] = True
+    return mask
 
 
 def scenario_target_classes(scenario: str) -> tuple[int, ...]:

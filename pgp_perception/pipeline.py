@@ -28,7 +28,12 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import binary_erosion
 
-from pgp_perception.classes import CLASSES, DETECTOR_CLASSES, scenario_classes
+from pgp_perception.classes import (
+    CLASSES,
+    DETECTOR_CLASSES,
+    scenario_classes,
+    scenario_mask,
+)
 from pgp_perception.detector.data import rgbd_tensor
 from pgp_perception.detector.mc_dropout import MCDropoutDetector, ObjectDetection, load_detector
 from pgp_perception.geometry import CameraModel, masked_cloud
@@ -141,6 +146,7 @@ class Perception:
         self.detector, self.poses, self.config = detector, poses, config
         self.refine_config = RefineConfig()
         self._classes = scenario_classes(config.scenario)
+        self._mask = scenario_mask(config.scenario)
 
     @classmethod
     def load(cls, config: PerceptionConfig, root: Path = Path()) -> Perception:
@@ -200,9 +206,7 @@ class Perception:
         detector has no label for them (known-class scenes)."""
         prior = np.zeros(len(CLASSES))
         prior[:len(detector)] = detector
-        keep = np.zeros(len(CLASSES), dtype=bool)
-        keep[list(self._classes)] = True
-        prior[~keep] = 0.0
+        prior[~self._mask] = 0.0
         if prior.sum() <= 0.0:
             role = [i for i in self._classes if CLASSES[i].is_target == looks_red]
             prior[role or list(self._classes)] = 1.0
@@ -243,7 +247,6 @@ class Perception:
         positions[:, 2] = SHELF_TOP + shape.size[2] / 2
         return refine(core, shape, positions, yaws, near_depth,
                       camera, self.refine_config, rng, silhouette)
-
 
 
 def _start_class(detector: np.ndarray, looks_red: bool) -> int:

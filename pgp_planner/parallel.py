@@ -136,6 +136,18 @@ def draw_root_actions(domain: Domain, proposal: ActionProposal, belief: Particle
     return actions
 
 
+def share_budget(num_simulations: int, workers: int) -> list[int]:
+    """Simulations per worker: the remainder to the first workers, no empty shares."""
+    share, extra = divmod(num_simulations, workers)
+    return [b for b in (share + (1 if w < extra else 0) for w in range(workers)) if b > 0]
+
+
+def root_action_count(options: POMCPOWOptions, budgets: list[int]) -> int:
+    """Root actions to draw up-front: all that progressive widening can admit with the
+    largest worker budget."""
+    return math.floor(options.k_action * max(budgets) ** options.alpha_action) + 1
+
+
 def worker_seed(seed: int, worker: int) -> int:
     """The search seed of one worker, distinct per (seed, worker)."""
     return int(np.random.SeedSequence([seed, worker]).generate_state(1)[0])
@@ -171,12 +183,6 @@ class ParallelPOMCPOW:
         if close is not None:
             close()
 
-    def budgets(self, num_simulations: int) -> list[int]:
-        """Simulations per worker (the remainder goes to the first workers)."""
-        workers = self.parallel.workers
-        share, extra = divmod(num_simulations, workers)
-        return [share + (1 if w < extra else 0) for w in range(workers)]
-
     def root_actions(self, belief: ParticleBelief, history: History | None, seed: int,
                      count: int) -> list[Action]:
         """count root actions from one seed (draw_root_actions)."""
@@ -195,8 +201,8 @@ class ParallelPOMCPOW:
         start = time.monotonic()
         if deadline is None and opts.deadline_s is not None:
             deadline = start + opts.deadline_s
-        budgets = [b for b in self.budgets(num_simulations or opts.num_simulations) if b > 0]
-        count = math.floor(opts.k_action * max(budgets) ** opts.alpha_action) + 1
+        budgets = share_budget(num_simulations or opts.num_simulations, self.parallel.workers)
+        count = root_action_count(opts, budgets)
         actions = self.root_actions(belief, history, seed, count)
         jobs = [
             self._pool.apply_async(_search, (belief, history, actions, opts,

@@ -15,7 +15,6 @@ write after every simulation. Given a seed the result does not depend on schedul
 from __future__ import annotations
 
 import contextlib
-import math
 import multiprocessing
 import multiprocessing.synchronize
 import os
@@ -34,7 +33,9 @@ from pgp_planner.parallel import (
     WorkerResult,
     draw_root_actions,
     merge,
+    root_action_count,
     root_statistics,
+    share_budget,
     worker_seed,
 )
 from pgp_planner.plan_request import METHODS, ModelUnavailableError, PlanRequest
@@ -150,20 +151,14 @@ class ParallelFetchPlanner:
             job.result()
         return pool
 
-    def budgets(self, num_simulations: int) -> list[int]:
-        """Simulations per worker (the remainder to the first ones; no empty shares)."""
-        share, extra = divmod(num_simulations, self.config.workers)
-        budgets = [share + (1 if w < extra else 0) for w in range(self.config.workers)]
-        return [b for b in budgets if b > 0]
-
     def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,
              on_progress: Callable[[Progress], None] | None = None) -> SearchResult:
         """Search from the request's belief on the workers; raises the core's typed
         errors (WorkerLostError when a worker died)."""
         start = time.monotonic()
         options, hooks = self.local.prepare(request)
-        budgets = self.budgets(request.num_simulations)
-        count = math.floor(options.k_action * max(budgets) ** options.alpha_action) + 1
+        budgets = share_budget(request.num_simulations, self.config.workers)
+        count = root_action_count(options, budgets)
         proposal = hooks.get("proposal", RandomProposal(self.local.domain))
         actions = draw_root_actions(self.local.domain, proposal, request.belief,
                                     request.history, request.seed,
