@@ -33,7 +33,8 @@ from functools import partial
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
@@ -231,7 +232,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return args
 
 
-def _drain(executor: SingleThreadedExecutor, recorder: Recorder, quiet_s: float = 0.2,
+def _drain(executor: Executor, recorder: Recorder, quiet_s: float = 0.2,
            limit_s: float = 2.0) -> None:
     """Take what already arrived before closing: a stop right after the last message must
     not lose it. Ends after ``quiet_s`` without a new message, or ``limit_s`` in all (a
@@ -261,7 +262,10 @@ def main(argv: list[str] | None = None) -> int:
         node.destroy_node()
         rclpy.shutdown()
         return 1
-    executor = SingleThreadedExecutor()
+    # rclpy's C++ EventsExecutor: the Python executors rebuild a wait set of every
+    # subscription at each wake-up, which cost the recorder of ~30 topics a quarter of a
+    # core while the planner searched (py-spy, demo round 6: docs/performance.md).
+    executor = EventsExecutor()
     executor.add_node(node)
     deadline = None if args.duration is None else time.monotonic() + args.duration
     try:

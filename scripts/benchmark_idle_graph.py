@@ -3,11 +3,12 @@
 alone (clock, joint states, camera images, executors' wake-ups), which on a 2-core
 machine is taken from the planner's search.
 
-Starts the graph with scripts/launch_graph.py, waits --settle seconds, then reads each
-node process's CPU time (/proc/<pid>/stat) over --window seconds and prints its share
-of one core. Extra arguments go to the launcher, e.g.
+Starts the graph with scripts/launch_graph.py (recording its bag, as `make run` does;
+--no-record for the graph alone), waits --settle seconds, then reads each node process's
+CPU time (/proc/<pid>/stat) over --window seconds and prints its share of one core.
+Extra arguments go to the launcher, e.g.
 
-python scripts/benchmark_idle_graph.py [--graph config/graph.yaml]
+python scripts/benchmark_idle_graph.py [--graph config/graph.yaml] [--no-record]
     [--param sim_bridge.clock_rate_hz=100.0 --param pgp_planner.use_sim_time=true]
 """
 
@@ -21,10 +22,12 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+RECORDER_MODULE = "pgp_bag.recorder"
 
 
 def node_processes() -> dict[str, int]:
-    """module name (e.g. pgp_planner.node) -> pid, for every running `python -m *.node`."""
+    """module name (e.g. pgp_planner.node) -> pid, for every running `python -m *.node`
+and the bag recorder."""
     found = {}
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -35,7 +38,7 @@ def node_processes() -> dict[str, int]:
             continue
         if "-m" in argv:
             module = argv[argv.index("-m") + 1] if argv.index("-m") + 1 < len(argv) else ""
-            if module.endswith(".node"):
+            if module.endswith(".node") or module == RECORDER_MODULE:
                 found[module] = int(entry)
     return found
 
@@ -53,11 +56,14 @@ def main() -> int:
     parser.add_argument("--settle", type=float, default=25.0,
                         help="seconds after the start before measuring (models load)")
     parser.add_argument("--window", type=float, default=20.0, help="seconds measured")
+    parser.add_argument("--no-record", action="store_true",
+                        help="without the bag recorder (make run records)")
     args, launcher_args = parser.parse_known_args()
     duration = args.settle + args.window + 5.0
     launcher = subprocess.Popen(
         [sys.executable, str(REPO / "scripts" / "launch_graph.py"), str(args.graph),
-         "--no-record", "--duration", str(duration), *launcher_args],
+         *(["--no-record"] if args.no_record else []), "--duration", str(duration),
+         *launcher_args],
         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(args.settle)
@@ -70,7 +76,8 @@ def main() -> int:
     finally:
         launcher.wait(timeout=duration + 60)
     total = 0.0
-    print(f"{args.graph.name} at rest, {elapsed:.0f} s, share of one core:")
+    recording = "without recording" if args.no_record else "recording"
+    print(f"{args.graph.name} at rest, {recording}, {elapsed:.0f} s, share of one core:")
     for name in sorted(pids):
         share = 100 * (after[name] - before[name]) / elapsed
         total += share
