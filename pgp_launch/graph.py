@@ -56,6 +56,46 @@ def _print(message: str) -> None:
     print(f"[launcher] {message}", file=sys.stderr, flush=True)
 
 
+class _BringUps:
+    """The managed nodes' bring-ups of one wait_ready, each in its own thread, started
+    when its node appears; raise_first gives the first failure in graph order."""
+
+    def __init__(self, graph: Graph) -> None:
+        self.graph = graph
+        self.managed = [name for name, proc in graph.processes.items() if proc.spec.managed]
+        self.threads: dict[str, threading.Thread] = {}
+        self.errors: dict[str, NodeConfigureError] = {}
+
+    def start(self, present: list[str]) -> None:
+        for name in present:
+            if name in self.managed and name not in self.threads:
+                self.threads[name] = threading.Thread(
+                    target=self._bring_up, args=(name,), name=f"bring-up-{name}")
+                self.threads[name].start()
+
+    def _bring_up(self, name: str) -> None:
+        graph = self.graph
+        try:
+            graph._lifecycle.bring_up(name, graph.config.configure_timeout_s)
+        except NodeConfigureError as err:
+            self.errors[name] = err
+            graph._announce(f"{err}; see {graph.processes[name].log_path}")
+        except Exception as err:  # a dead thread must not read as "up"
+            self.errors[name] = NodeConfigureError(
+                name, f"the launcher's bring-up failed: {type(err).__name__}: {err}")
+            graph._announce(str(self.errors[name]))
+        else:
+            graph._announce(f"{name} configured and active")
+
+    def join(self) -> None:
+        for thread in self.threads.values():
+            thread.join()
+
+    def raise_first(self) -> None:
+        if self.errors:
+            raise next(self.errors[n] for n in self.managed if n in self.errors)
+
+
 class Graph:
     """A running node graph on a private ROS domain, one process per node."""
 
@@ -140,50 +180,32 @@ class Graph:
         else raise NodesNotReadyError (or NodeConfigureError naming the managed node that
         failed and why).
 
-        A node that exited and is not respawned fails at once instead of at the timeout.
+        A managed node is configured and activated as soon as its own name appears, in a
+        thread of its own, while the others still start: the planner's configure (models,
+        warm workers) is the longest step of a start and need not wait for the slowest
+        import. A node that exited and is not respawned fails at once instead of at the
+        timeout.
         """
         assert self._probe is not None, "graph not started"
         timeout_s = self.config.ready_timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + timeout_s
-        while True:
-            missing = self._probe.missing(self.processes)
-            if not missing:
-                self._bring_up_managed()
-                self._announce(f"ready: {', '.join(self.processes)}")
-                return
-            dead = [n for n in missing if self._gave_up(n)]
-            if dead or time.monotonic() >= deadline:
-                names = dead or missing
-                raise NodesNotReadyError(names, timeout_s, {n: self._why(n) for n in names})
-            time.sleep(_POLL_S)
-
-    def _bring_up_managed(self) -> None:
-        """Configure and activate every managed node, all at once (each loads its models
-        meanwhile), each within configure_timeout_s; raises the first NodeConfigureError."""
-        managed = [name for name, proc in self.processes.items() if proc.spec.managed]
-        errors: dict[str, NodeConfigureError] = {}
-
-        def bring_up(name: str) -> None:
-            try:
-                self._lifecycle.bring_up(name, self.config.configure_timeout_s)
-            except NodeConfigureError as err:
-                errors[name] = err
-                self._announce(f"{err}; see {self.processes[name].log_path}")
-            except Exception as err:  # a dead thread must not read as "up"
-                errors[name] = NodeConfigureError(
-                    name, f"the launcher's bring-up failed: {type(err).__name__}: {err}")
-                self._announce(str(errors[name]))
-            else:
-                self._announce(f"{name} configured and active")
-
-        threads = [threading.Thread(target=bring_up, args=(n,), name=f"bring-up-{n}")
-                   for n in managed]
-        for thread in threads:
-            thread.start()
-        for thread in threads:
-            thread.join()
-        if errors:
-            raise next(errors[n] for n in managed if n in errors)
+        bring_ups = _BringUps(self)
+        try:
+            while True:
+                missing = self._probe.missing(self.processes)
+                bring_ups.start([n for n in self.processes if n not in missing])
+                if not missing:
+                    break
+                dead = [n for n in missing if self._gave_up(n)]
+                if dead or time.monotonic() >= deadline:
+                    names = dead or missing
+                    raise NodesNotReadyError(names, timeout_s,
+                                             {n: self._why(n) for n in names})
+                time.sleep(_POLL_S)
+        finally:
+            bring_ups.join()
+        bring_ups.raise_first()
+        self._announce(f"ready: {', '.join(self.processes)}")
 
     def _bring_up_restarted(self, name: str) -> None:
         """In a thread of its own: a restarted managed node is configured and activated
