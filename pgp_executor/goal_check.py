@@ -12,7 +12,9 @@ and its fixed pose, and counts the pixels that are
   the table top itself, the floor beside the table, or something on the cup high above),
 * of the target colour (red: pgp_world.objects TARGET_COLOR; non-targets are green).
 
-The target is seen when at least min_pixels such pixels are. Pure numpy: no rclpy.
+The target is seen when at least min_pixels such pixels are. Green pixels there are
+non-targets standing in the goal; neither colour (the grey arm above the table) is no
+object. Pure numpy: no rclpy.
 """
 
 from __future__ import annotations
@@ -52,7 +54,10 @@ class GoalCheckConfig:
     """Smallest red channel of a target pixel (shaded faces of TARGET_COLOR read ~100)."""
     red_ratio: float = 2.0
     """The red channel must exceed this times the green and the blue ones (the green
-    non-targets, the blue table and the tan cabinet do not)."""
+    non-targets, the blue table and the tan cabinet do not); a non-target's pixel, its
+    green channel this times the others (the grey arm over the table is neither)."""
+    min_green: int = 60
+    """Smallest green channel of a non-target pixel (NON_TARGET_COLOR, shaded)."""
     min_pixels: int = 10
     """Target pixels needed to call it seen. At 64 x 64 the smallest target (a 3.3 cm
     box standing) covers ~70 pixels, a lying screwdriver ~60: 10 leaves room for a
@@ -94,6 +99,14 @@ class GoalCheck:
     top_height: float
     """Highest of those points above the table top (m); 0 when there are none."""
     reason: str
+    other_pixels: int = -1
+    """Pixels of non-target objects standing in the goal square; -1 when the frame was
+    not read (none came, or its sizes disagree)."""
+
+    @property
+    def table_empty(self) -> bool:
+        """The frame was read and shows nothing at all standing on the goal table."""
+        return self.pixels == 0 and self.other_pixels == 0
 
 
 def world_points(depth: np.ndarray, intrinsics: CameraIntrinsics, eye: np.ndarray,
@@ -125,16 +138,17 @@ def check_goal(view: GoalView, config: GoalCheckConfig | None = None) -> GoalChe
     rgb = view.rgb.astype(np.int32)
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
     red = (r >= cfg.min_red) & (r > cfg.red_ratio * g) & (r > cfg.red_ratio * b)
+    green = (g >= cfg.min_green) & (g > cfg.red_ratio * r) & (g > cfg.red_ratio * b)
     target = raised & red
-    pixels, others = int(target.sum()), int((raised & ~red).sum())
+    pixels, others = int(target.sum()), int((raised & green).sum())
     top = float(height[target].max()) if pixels else 0.0
     if pixels >= cfg.min_pixels:
         return GoalCheck(True, pixels, top,
                          f"target seen standing in the goal region by the goal camera "
-                         f"({pixels} px, top {top:.2f} m above the table)")
+                         f"({pixels} px, top {top:.2f} m above the table)", others)
     what = (f"only {pixels} target-coloured px (need {cfg.min_pixels})" if pixels
             else "no target-coloured pixel")
-    besides = f"; {others} px of other objects on the table" if others else \
+    besides = f"; {others} px of green (non-target) objects on the table" if others else \
         "; nothing stands on the table"
     return GoalCheck(False, pixels, top,
-                     f"the goal camera sees {what} above the goal table{besides}")
+                     f"the goal camera sees {what} above the goal table{besides}", others)

@@ -8,15 +8,18 @@ from perception, unless the cup holds an object (perception cannot tell what it 
 episode ends on observed success, an unrecoverable failure, the horizon, or a cancel.
 Success is observed, not assumed: after a goal PLACE that ran, the loop takes a fresh
 frame of the goal camera (Robot.observe_goal) and declares success only if the check of
-pgp_executor.goal_check sees a target standing in the goal region; otherwise it says why,
-rebuilds the belief from perception (the belief's target in the goal is refuted) and plans
-again (an object released on the table can tip over its edge, or a blind PICK can have
-lifted a box, which neither the belief nor the robot's own camera, which does not see the
-goal table, can tell). The belief's P(target in goal) is still reported with each step:
-the filter has no evidence
-at the goal table and can forget what was released on it (reinvigorating from
-perception), so the loop counts what it knows itself, that the object it released in the
-goal was a target with the pre-PLACE belief's mass on that.
+pgp_executor.goal_check sees a target standing in the goal region and the check of
+pgp_executor.scene_check finds every other object the belief holds still in the robot's
+view (an object swept to the floor fails the episode however well the target stands).
+A goal table seen empty after the release means the released object fell off it: the
+episode has failed, and the loop says so. Otherwise (a released target tipped over the
+edge, or a blind PICK lifted a box, which neither the belief nor the robot's own camera,
+which does not see the goal table, can tell) it says why, rebuilds the belief from
+perception (the belief's target in the goal is refuted) and plans again. The belief's
+P(target in goal) is still reported with each step: the filter has no evidence at the
+goal table and can forget what was released on it (reinvigorating from perception), so
+the loop counts what it knows itself, that the object it released in the goal was a
+target with the pre-PLACE belief's mass on that.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import numpy as np
 
 from pgp_executor.goal_check import GoalCheck, GoalCheckConfig, GoalView, check_goal
 from pgp_executor.motion import Failure
+from pgp_executor.scene_check import SceneCheck, SceneCheckConfig, check_scene
 from pgp_fetch import PICK, PLACE, FetchAction, FetchObservation, FetchState, ObjectPose, describe
 from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_world.fixtures import in_goal_square
@@ -107,6 +111,11 @@ class Robot(Protocol):
         view with no frame and an error when none came."""
         ...
 
+    def expected_view(self, estimate: FetchState) -> np.ndarray:
+        """The object index of each pixel of estimate rendered as the planner's
+        observation (-1 off objects): what the camera should see (scene_check)."""
+        ...
+
 
 @dataclass(frozen=True)
 class LoopConfig:
@@ -122,6 +131,8 @@ class LoopConfig:
     goal_half_extent: float = 0.1
     goal_check: GoalCheckConfig = field(default_factory=GoalCheckConfig)
     """What the goal camera must see after a goal PLACE for the episode to succeed."""
+    scene_check: SceneCheckConfig = field(default_factory=SceneCheckConfig)
+    """... and what the robot's camera must still see of the other objects."""
     motion_estimates: int = 4
     """Scene estimates an action's motion is tried in before it counts as refused: the
     medoid (estimate_for), then the heaviest particles it fits (the search found the
@@ -163,6 +174,7 @@ class EpisodeResult:
     history: History | None = None
     message: str = ""
     goal_checks: list[GoalCheck] = field(default_factory=list)
+    scene_checks: list[SceneCheck] = field(default_factory=list)
     """The goal camera's verdicts after the episode's goal PLACEs, in order."""
 
 
@@ -285,6 +297,7 @@ class FetchLoop:
         history = History([robot.observe()])
         self.on_state(State.BELIEVE)
         belief = robot.initial_belief()
+        first_objects = len(belief.particles[0].objects)
         result = EpisodeResult(Outcome.HORIZON_REACHED, history=history)
         failures = 0
         refused: list[FetchAction] = []  # actions that did not run from this belief
@@ -347,17 +360,45 @@ class FetchLoop:
                 check = self._check_goal(robot)
                 result.goal_checks.append(check)
                 if check.seen:
+                    scene = self._check_scene(robot, belief, observation, first_objects)
+                    result.scene_checks.append(scene)
+                    if not scene.complete:
+                        return self._end(result, Outcome.TASK_FAILED,
+                                         f"{check.reason}, but {scene.reason} (it may have "
+                                         "fallen): no success claimed")
                     return self._end(result, Outcome.SUCCESS,
                                      f"{check.reason}; belief P(target in goal) {p_goal:.2f}")
-                # The goal camera contradicts the belief (a released target fell off, or
-                # what was released was no target): a belief that keeps the target in the
-                # goal values every plan at 100 and wastes the steps left (demo round 3).
+                if check.table_empty:
+                    # What the cup let go over the table is not on it: it fell to the
+                    # floor, where no step can fetch it from (demo round 5 seed 6 spent
+                    # its six steps left on blind PICKs of the fallen target).
+                    return self._end(result, Outcome.TASK_FAILED,
+                                     f"the object released over the goal table is not on it "
+                                     f"(it fell): {check.reason}")
+                # The goal camera contradicts the belief (a released target tipped over the
+                # edge, or what was released was no target): a belief that keeps the target
+                # in the goal values every plan at 100 and wastes the steps left (round 3).
                 self.on_retry(f"no success claimed after the goal PLACE: {check.reason} "
                               f"(belief P(target in goal) {p_goal:.2f}); rebuilding the belief "
                               "from perception and planning again")
                 if len(result.steps) < cfg.max_steps:
                     belief = robot.initial_belief()
         return self._end(result, Outcome.HORIZON_REACHED, f"{cfg.max_steps} actions taken")
+
+    def _check_scene(self, robot: Robot, belief: ParticleBelief,
+                     observation: FetchObservation, first_objects: int) -> SceneCheck:
+        """The scene check of the frame after the goal PLACE; when it finds an object
+        missing, once more on a fresh frame (perception can miss an object in one)."""
+        cfg = self.config
+        expected = robot.expected_view(scene_estimate(belief, cfg.estimate_class_mismatch))
+        objects = len(belief.particles[0].objects)
+        check = check_scene(expected, observation.depth > 0, objects, first_objects,
+                            cfg.scene_check)
+        if check.complete or objects < first_objects:
+            return check
+        self.on_state(State.OBSERVE)
+        return check_scene(expected, robot.observe().depth > 0, objects, first_objects,
+                           cfg.scene_check)
 
     def _check_goal(self, robot: Robot) -> GoalCheck:
         self.on_state(State.OBSERVE)

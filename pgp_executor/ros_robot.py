@@ -231,6 +231,9 @@ class RosRobot:
         return GoalView(image_to_numpy(rgb_msg), image_to_numpy(depth_msg), intrinsics,
                         to_seconds(rgb_msg.header.stamp))
 
+    def expected_view(self, estimate: FetchState) -> np.ndarray:
+        return self.motion.expected_view(estimate)
+
     def initial_belief(self) -> ParticleBelief:
         """The belief node's belief, rebuilt from perception (at an episode's start, or
         after a refused update)."""

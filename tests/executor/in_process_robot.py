@@ -78,6 +78,9 @@ class InProcessRobot(SimulationArm):
             self.acted.append(execution.executed)
         return execution.outcome
 
+    def expected_view(self, estimate: FetchState) -> np.ndarray:
+        return self.motion.expected_view(estimate)
+
     def observe_goal(self) -> GoalView:
         """The goal camera's frame, rendered now from the simulation (as sim_bridge does)."""
         return render_goal_view(self.sim.world, self.sim.sim_time)

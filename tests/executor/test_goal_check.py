@@ -60,8 +60,24 @@ def test_a_target_near_the_goal_border_is_seen():
 
 def test_a_target_fallen_to_the_floor_beside_the_table_is_not_seen(world):
     check = check_goal(posed(world, 0, BESIDE, 0.0))
-    assert not check.seen and check.pixels == 0
+    assert not check.seen and check.pixels == 0 and check.table_empty
     assert "nothing stands on the table" in check.reason
+
+
+def test_the_arm_over_an_empty_table_is_no_object(world):
+    """After a PLACE the grey arm hangs over the table: the table still reads empty (the
+    loop ends an episode whose released object fell off it)."""
+    saved = world.save_state()
+    try:
+        above = np.array([GOAL_CENTER[0], GOAL_CENTER[1], GOAL_TOP + 0.12])
+        joints = world.inverse_kinematics(above, np.array([1.0, 0.0, 0.0, 0.0]))
+        assert joints is not None
+        world.set_joint_positions(joints)
+        view = render_goal_view(world)
+    finally:
+        world.restore_state(saved)
+    check = check_goal(view)
+    assert not check.seen and check.table_empty, check.reason
 
 
 def test_an_empty_goal_table_shows_no_target(world):
@@ -71,8 +87,8 @@ def test_an_empty_goal_table_shows_no_target(world):
 
 def test_a_green_box_in_the_goal_is_not_a_target(world):
     check = check_goal(posed(world, 1, GOAL_CENTER, GOAL_TOP))
-    assert not check.seen and check.pixels == 0
-    assert "px of other objects on the table" in check.reason
+    assert not check.seen and check.pixels == 0 and not check.table_empty
+    assert "px of green (non-target) objects on the table" in check.reason
 
 
 def test_the_table_top_and_the_floor_back_project_where_they_are():

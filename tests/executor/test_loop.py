@@ -134,10 +134,44 @@ def test_the_executor_never_reports_success_when_the_goal_camera_sees_no_target(
         robot.close()
     assert [s.action.kind for s in result.steps] == [PICK, PLACE]
     assert result.steps[-1].act.success and result.steps[-1].target_in_goal_probability >= 0.5
-    assert result.outcome is Outcome.HORIZON_REACHED, result.message
+    assert result.outcome is Outcome.TASK_FAILED, result.message
     assert not truth.target_in_goal
     assert len(result.goal_checks) == 1 and not result.goal_checks[0].seen
-    assert any("no success claimed after the goal PLACE" in r for r in retries)
+    assert "it fell" in result.message and not retries
+
+
+class BoxSweptOff(InProcessRobot):
+    """The goal PLACE runs; meanwhile a box is swept off the shelf to the floor beside
+    the robot, out of every camera's view (as a transit did in demo round 5, seed 1)."""
+
+    swept = False
+
+    def observe(self) -> FetchObservation:
+        world = self.sim.world
+        if not self.swept and world.ground_truth().target_in_goal:
+            box = world.ground_truth().objects[1]
+            world.set_object_pose(1, np.array([0.2, 0.6, box.size[2] / 2 + 0.001]),
+                                  np.array([0.0, 0.0, 0.0, 1.0]))
+            self.sim.advance_to(self.sim.sim_time + 0.2)
+            self.swept = True
+        return super().observe()
+
+
+def test_no_success_is_claimed_while_an_object_the_belief_holds_is_gone_from_view():
+    """The easy scene again: the target stands in the goal and the goal camera sees it,
+    but a box has fallen to the floor: the episode failed, and the executor says so."""
+    robot = BoxSweptOff(seed=3)
+    try:
+        result = FetchLoop(LoopConfig(max_steps=2)).run(robot)
+        truth = robot.sim.ground_truth()
+    finally:
+        robot.close()
+    assert truth.target_in_goal and truth.object_fallen  # what the world says
+    assert [s.action.kind for s in result.steps] == [PICK, PLACE]
+    assert result.goal_checks[-1].seen  # the goal camera alone would call it a success
+    assert result.outcome is Outcome.TASK_FAILED, result.message
+    assert not result.scene_checks[-1].complete
+    assert "no success claimed" in result.message and "object 1" in result.message
 
 
 class FlakyPlanner(InProcessRobot):
@@ -212,6 +246,10 @@ class ForgetfulBelief:
     def act(self, action, estimate, alternatives=()) -> ActOutcome:
         return ActOutcome(True, False)
 
+    def expected_view(self, estimate: FetchState) -> np.ndarray:
+        """Its camera sees nothing (observe) and expects nothing: no scene check fails."""
+        return np.full((64, 64), -1)
+
     def observe_goal(self) -> GoalView:
         """The goal camera sees what was released: the target (held 0) or a box."""
         return goal_frames()["target" if self.held == 0 else "box"]
@@ -277,14 +315,35 @@ class FallenTarget(ForgetfulBelief):
         return goal_frames()["fallen"]
 
 
+def test_a_target_fallen_off_the_goal_table_ends_the_episode_as_failed():
+    """The belief is sure of a success; the goal camera sees the table empty: the released
+    object fell to the floor, so no step left can fetch it, and none is spent."""
+    robot = FallenTarget(0)
+    result = FetchLoop(LoopConfig(max_steps=3)).run(robot)
+    assert result.outcome is Outcome.TASK_FAILED, result.message
+    assert result.steps[0].target_in_goal_probability == 1.0  # what the belief thought
+    assert len(result.steps) == 1 and [c.seen for c in result.goal_checks] == [False]
+    assert result.goal_checks[0].table_empty
+    assert "not on it (it fell)" in result.message and "nothing stands" in result.message
+
+
+class BoxTakenForTheTarget(FallenTarget):
+    """The belief is sure the target was released in the goal, but what stands there is a
+    box (a blind PICK lifted it)."""
+
+    def observe_goal(self) -> GoalView:
+        return goal_frames()["box"]
+
+
 def test_a_place_the_belief_calls_a_success_is_none_when_the_goal_camera_sees_no_target():
     retries: list[str] = []
-    robot = FallenTarget(0)
+    robot = BoxTakenForTheTarget(0)
     result = FetchLoop(LoopConfig(max_steps=2), on_retry=retries.append).run(robot)
     assert result.outcome is Outcome.HORIZON_REACHED, result.message
     assert result.steps[0].target_in_goal_probability == 1.0  # what the belief thought
     assert [c.seen for c in result.goal_checks] == [False, False]
-    assert "nothing stands on the table" in retries[0] and "planning again" in retries[0]
+    assert not result.goal_checks[0].table_empty
+    assert "no target-coloured pixel" in retries[0] and "planning again" in retries[0]
     # The refuted belief is not planned from again: it is rebuilt from perception.
     assert "rebuilding the belief from perception" in retries[0]
     assert robot.beliefs_built == 2  # the start, then after the check with a step left
