@@ -61,6 +61,9 @@ class MotionTiming:
     batch was stopped and the speed put back (docs/demo_evaluation.md)."""
     contact_speed: float = 0.25
     """rad/s on the final descent and the lift, slow enough for the suction cup."""
+    release_lift_speed: float = 0.6
+    """rad/s of the lift after a PLACE: the cup is empty and rises off what it let go
+    (at the contact speed a 10 cm lift took 1.9 s of every PLACE, demo bags)."""
     probe_step: float = 0.01
     """Guarded descent: how far (m) the cup goes down per probe when it found no contact
     at the planned contact (the scene estimate's top face was too high), as far down as
@@ -190,8 +193,8 @@ class MotionPlanner:
         approach = Segment(
             np.vstack([transfer.positions, descent.positions[1:]]),
             np.concatenate([transfer.times, transfer.times[-1] + descent.times[1:]]))
-        lift = timed(np.stack([realised.joint_goal, path[-1]]), timing.contact_speed,
-                     timing.min_segment_s)
+        lift_speed = timing.contact_speed if realised.kind == PICK else timing.release_lift_speed
+        lift = timed(np.stack([realised.joint_goal, path[-1]]), lift_speed, timing.min_segment_s)
         return ExecutionPlan(realised, approach, lift, suction_on=realised.kind == PICK)
 
     def expected_view(self, estimate: FetchState) -> np.ndarray:
