@@ -36,9 +36,10 @@ def run_node(make_node: Callable[[], Node], num_threads: int = 4,
     """Build the node, spin it until a signal, clean up: on a multi-threaded executor,
     or with events on rclpy's (experimental, C++) EventsExecutor, one thread that runs
     every callback, for nodes whose callbacks never block (their work runs in threads
-    of their own). rclpy's Python executors rebuild a wait set in Python at each wake:
-    with /clock, joint states and images arriving, idle nodes spent a third of a core
-    each on it.
+    of their own) and that have no coroutine callbacks: a coroutine awaiting a Future
+    makes it busy-wait (ros2/rclpy#1405). rclpy's Python executors rebuild a wait set in
+    Python at each wake: with /clock, joint states and images arriving, idle nodes spent
+    a third of a core each on it.
 
     Returns the process exit code: 0 after a signal, 2 when the node rejected its
     parameters (a ValueError from its config), with the reason on stderr.
