@@ -7,18 +7,22 @@ Run: .venv/bin/python scripts/benchmark_fetch.py [--steps 20] [--simulations 20]
 .venv/bin/python scripts/benchmark_fetch.py --calls 5 [--call-simulations 100]: only the
 planning calls, on the demo's first frame (unknown classes, scene seed 0, 20 particles;
 run it with OMP_NUM_THREADS=1, as the planner node runs): unguided and PGP-guided (the
-shipped networks), each serial (the baseline) and on 2 root-parallel workers kept warm
-across calls (parallel_service, as the demo's planner runs), each over --calls search
-seeds; wall and CPU seconds per call (median, max).
+shipped networks, with PlannerConfig's defaults, the paper's PGP), PGP with the planner
+settings of config/graph.yaml (what `make run` calls: rollout_mix), each serial (the
+baseline) and on 2 root-parallel workers kept warm across calls (parallel_service, as
+the demo's planner runs), each over --calls search seeds; wall and CPU seconds per call
+(median, max).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 
@@ -28,6 +32,7 @@ from pgp_fetch import (
     initial_belief,
 )
 from pgp_fetch.scene import state_from_world
+from pgp_launch.config import load_graph_config
 from pgp_planner.fetch_episode import plan_fetch, run_fetch_episode
 from pgp_planner.parallel_service import make_planner
 from pgp_planner.plan_request import PlanRequest
@@ -35,6 +40,8 @@ from pgp_planner.planner_config import PlannerConfig
 from pgp_planner.pomcpow.domain import History
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world import World
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def _true_start(seed: int):
@@ -106,22 +113,38 @@ def planning_calls(calls: int, simulations: int, scenario: str = "unknown_classe
     world.reset(scenario, scene_seed)
     start = state_from_world(world)
     world.close()
+    demo = demo_planner_settings()
     for workers in (1, 2):
         planner = make_planner(PlannerConfig(scenario=scenario, workers=workers,
                                              model_pgp="models/fetch/pgp_unknown"))
+        demo_planner = make_planner(PlannerConfig(scenario=scenario, workers=workers,
+                                                  model_pgp="models/fetch/pgp_unknown", **demo))
         belief = initial_belief(scenario, start.objects[1:], 20, np.random.default_rng(0),
                                 joints=start.joints, domain=planner.domain)
         _, o0 = planner.domain.observe(start)
         history = History([o0], [])
         planner.plan(PlanRequest(belief, history, 2, None, "pgp", 0))  # warm the networks
-        for method in ("unguided", "pgp"):
+        demo_planner.plan(PlanRequest(belief, history, 2, None, "pgp", 0))
+        label = "serial" if workers == 1 else f"{workers} workers"
+        for name, method, runner in (("unguided", "unguided", planner),
+                                     ("pgp", "pgp", planner),
+                                     ("pgp as the demo graph", "pgp", demo_planner)):
             requests = [PlanRequest(belief, history, simulations, None, method, seed)
                         for seed in range(1, calls + 1)]
-            times = [_timed(partial(planner.plan, r)) for r in requests]
-            label = "serial" if workers == 1 else f"{workers} workers"
-            _report(f"{method} {label}, {simulations} sims", times,
+            times = [_timed(partial(runner.plan, r)) for r in requests]
+            _report(f"{name} {label}, {simulations} sims", times,
                     "" if workers == 1 else "(the workers' CPU is not counted)")
         planner.close()
+        demo_planner.close()
+
+
+def demo_planner_settings() -> dict[str, object]:
+    """The search settings config/graph.yaml gives the planner node beyond the defaults
+    (rollout_mix, goal_place_first, ...): the call `make run` makes."""
+    spec = next(n for n in load_graph_config(REPO / "config" / "graph.yaml").nodes
+                if n.module == "pgp_planner.node")
+    fields = {f.name for f in dataclasses.fields(PlannerConfig)} - {"workers", "scenario"}
+    return {k: v for k, v in spec.parameters.items() if k in fields and not k.startswith("model")}
 
 
 def main() -> None:
