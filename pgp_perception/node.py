@@ -39,6 +39,7 @@ from pgp_perception.messages import FrameRejected, detection_array, frame_arrays
 from pgp_perception.pipeline import Perception, PerceptionConfig
 from pgp_ros.diagnostics import NodeDiagnostics
 from pgp_ros.images import numpy_to_image
+from pgp_ros.lifecycle import guard_change_state
 from pgp_ros.params import declare_config
 from pgp_ros.seeds import stamp_seed
 from pgp_ros.spin import run_node
@@ -103,6 +104,7 @@ def _stamp_key(header: Header) -> int:
 class PerceptionNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__("pgp_perception")
+        guard_change_state(self)
         self.core_config = declare_config(self, PerceptionConfig)
         self.config = declare_config(self, PerceptionNodeConfig)
         self.change_config = declare_config(self, FrameChangeConfig, prefix="change.")

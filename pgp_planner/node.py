@@ -63,6 +63,7 @@ from pgp_planner.pomcpow import (
 from pgp_ros.answers import answered_goal
 from pgp_ros.diagnostics import NodeDiagnostics
 from pgp_ros.goal_queue import Admission, GoalLine
+from pgp_ros.lifecycle import guard_change_state
 from pgp_ros.params import declare_config
 from pgp_ros.spin import run_node
 from pgp_ros.time import to_duration, to_seconds
@@ -133,6 +134,7 @@ class _Ticket:
 class PlannerNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__("pgp_planner")
+        guard_change_state(self)
         self.node_config = declare_config(self, PlannerNodeConfig)
         self.config = declare_config(self, PlannerConfig)
         self.plan_limits = self.node_config.plan_limits()

@@ -71,6 +71,16 @@ def test_the_launcher_brings_managed_nodes_up_and_they_serve(tmp_path: Path) -> 
             assert {"rate_hz", "latency_ms_median", "queue", "last_error"} <= keys.keys()
             assert int(keys["done"]) >= 1 and float(keys["latency_ms_median"]) > 0
 
+            # A configure of a node already active (the launcher repeats a step that got
+            # no answer within 15 s) is refused, and the node lives on in its state.
+            for name in ("pgp_perception", "pgp_planner"):
+                again = client.node.create_client(ChangeState, f"/{name}/change_state")
+                assert again.wait_for_service(timeout_sec=5.0)
+                answer = wait_future(again.call_async(ChangeState.Request(
+                    transition=Transition(id=Transition.TRANSITION_CONFIGURE))), 10.0,
+                    "a second configure")
+                assert not answer.success
+                assert manager.state(name) == State.PRIMARY_STATE_ACTIVE, name
             # Deactivate: perception stops; activate again: it serves again.
             change = client.node.create_client(ChangeState, "/pgp_perception/change_state")
             assert change.wait_for_service(timeout_sec=5.0)
