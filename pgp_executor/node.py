@@ -40,7 +40,7 @@ from pgp_planner.plan_request import METHODS
 from pgp_ros.answers import answered_goal
 from pgp_ros.diagnostics import NodeDiagnostics
 from pgp_ros.params import declare_config
-from pgp_ros.spin import run_node
+from pgp_ros.spin import in_thread, run_node
 from pgp_ros.time import to_seconds
 from pgp_ros.validation import JointLimits, MessageRejected
 from pgp_world.motion import MotionConfig
@@ -93,8 +93,11 @@ class ExecutorNode(Node):
         self.state_pub.publish(String(data=state.value))
 
     # ----- Execute -----
+    async def _execute(self, goal_handle) -> Execute.Result:
+        return await in_thread(lambda: self._execute_blocking(goal_handle), "execute-goal")
+
     @answered_goal(Execute.Result, Execute.Result.UNKNOWN)
-    def _execute(self, goal_handle) -> Execute.Result:
+    def _execute_blocking(self, goal_handle) -> Execute.Result:
         result, started = Execute.Result(), time.monotonic()
         try:
             execute_goal(goal_handle.request, self.limits)
@@ -129,8 +132,11 @@ class ExecutorNode(Node):
                            outcome.error or "the action failed (no reason given)")
 
     # ----- Fetch -----
+    async def _fetch(self, goal_handle) -> Fetch.Result:
+        return await in_thread(lambda: self._fetch_blocking(goal_handle), "fetch-goal")
+
     @answered_goal(Fetch.Result, Fetch.Result.UNKNOWN)
-    def _fetch(self, goal_handle) -> Fetch.Result:
+    def _fetch_blocking(self, goal_handle) -> Fetch.Result:
         goal, result, started = goal_handle.request, Fetch.Result(), time.monotonic()
         try:
             fetch_goal(goal, METHODS, self.config.max_num_simulations, self.config.max_horizon)
@@ -212,7 +218,10 @@ class ExecutorNode(Node):
 
 
 def main() -> int:
-    return run_node(ExecutorNode, num_threads=6)
+    # Goals run in threads of their own (in_thread); the node spins on the C++
+    # EventsExecutor, whose wake-ups cost a fraction of the Python executor's (18-20% of
+    # a core at rest on 6 threads: benchmark_idle_graph, docs/performance.md).
+    return run_node(ExecutorNode, events=True)
 
 
 if __name__ == "__main__":

@@ -11,12 +11,16 @@ import signal
 import sys
 import threading
 from collections.abc import Callable
+from typing import TypeVar
 
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+T = TypeVar("T")
 
 
 def stop_event_on_signals() -> threading.Event:
@@ -63,3 +67,20 @@ def run_node(make_node: Callable[[], Node], num_threads: int = 4,
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+async def in_thread(body: Callable[[], T], name: str) -> T:
+    """Await body() run in a thread of its own: a goal that blocks on other nodes'
+    answers (the executor's fetch loop) lets its node spin on the single-threaded
+    EventsExecutor, which delivers those answers meanwhile. body's exception is raised
+    here."""
+    answer: Future = Future()
+
+    def run() -> None:
+        try:
+            answer.set_result(body())
+        except BaseException as err:  # handed to the awaiting callback
+            answer.set_exception(err)
+
+    threading.Thread(target=run, name=name, daemon=True).start()
+    return await answer
