@@ -274,11 +274,12 @@ class BeliefNode(Node):
 
 
 def main() -> None:
-    # Not the EventsExecutor: while a coroutine awaits a Future (an update goal waiting for
-    # its worker) rclpy's experimental EventsExecutor busy-waits (ros2/rclpy#1405, fixed by
-    # #1469 after these Jazzy wheels): a core spun and held the GIL against the update's
-    # own thread through every update of the demo (docs/performance.md, round 6).
-    raise SystemExit(run_node(BeliefNode))
+    # One thread of the Python executor (the callbacks hand work to the node's worker),
+    # not the EventsExecutor: while a coroutine awaits a Future (an update goal waiting
+    # for its worker) rclpy's experimental EventsExecutor busy-waits (ros2/rclpy#1405,
+    # fixed by #1469 after these Jazzy wheels): a core spun and held the GIL against the
+    # update's own thread through every update of the demo (docs/performance.md, round 6).
+    raise SystemExit(run_node(BeliefNode, single=True))
 
 
 if __name__ == "__main__":

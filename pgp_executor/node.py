@@ -218,10 +218,11 @@ class ExecutorNode(Node):
 
 
 def main() -> int:
-    # Goals run in threads of their own (in_thread); the node spins on the C++
-    # EventsExecutor, whose wake-ups cost a fraction of the Python executor's (18-20% of
-    # a core at rest on 6 threads: benchmark_idle_graph, docs/performance.md).
-    return run_node(ExecutorNode, events=True)
+    # Goals run in threads of their own (in_thread) and the node spins on one thread of
+    # the Python executor: 6 threads cost 18-20% of a core at rest (benchmark_idle_graph),
+    # and the EventsExecutor busy-waits while a goal's coroutine awaits its thread
+    # (ros2/rclpy#1405: a core spun through every episode, docs/performance.md round 6).
+    return run_node(ExecutorNode, single=True)
 
 
 if __name__ == "__main__":

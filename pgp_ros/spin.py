@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import TypeVar
 
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -36,14 +36,16 @@ def stop_event_on_signals() -> threading.Event:
 
 
 def run_node(make_node: Callable[[], Node], num_threads: int = 4,
-             args: list[str] | None = None, events: bool = False) -> int:
-    """Build the node, spin it until a signal, clean up: on a multi-threaded executor,
-    or with events on rclpy's (experimental, C++) EventsExecutor, one thread that runs
-    every callback, for nodes whose callbacks never block (their work runs in threads
-    of their own) and that have no coroutine callbacks: a coroutine awaiting a Future
-    makes it busy-wait (ros2/rclpy#1405). rclpy's Python executors rebuild a wait set in
-    Python at each wake: with /clock, joint states and images arriving, idle nodes spent
-    a third of a core each on it.
+             args: list[str] | None = None, events: bool = False,
+             single: bool = False) -> int:
+    """Build the node, spin it until a signal, clean up: on a multi-threaded executor;
+    with single on one thread of rclpy's Python executor, for nodes whose callbacks
+    never block (their work runs in threads of their own); with events on rclpy's
+    (experimental, C++) EventsExecutor, one thread too, for such nodes that also have no
+    coroutine callbacks: a coroutine awaiting a Future makes it busy-wait
+    (ros2/rclpy#1405). rclpy's Python executors rebuild a wait set in Python at each
+    wake: with /clock, joint states and images arriving, idle nodes spent a third of a
+    core each on it, the multi-threaded one most (its thread pool on every callback).
 
     Returns the process exit code: 0 after a signal, 2 when the node rejected its
     parameters (a ValueError from its config), with the reason on stderr.
@@ -57,7 +59,8 @@ def run_node(make_node: Callable[[], Node], num_threads: int = 4,
         print(f"bad parameters: {err}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = EventsExecutor() if events else MultiThreadedExecutor(num_threads=num_threads)
+    executor = (EventsExecutor() if events else SingleThreadedExecutor() if single
+                else MultiThreadedExecutor(num_threads=num_threads))
     executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
@@ -71,9 +74,9 @@ def run_node(make_node: Callable[[], Node], num_threads: int = 4,
 
 async def in_thread(body: Callable[[], T], name: str) -> T:
     """Await body() run in a thread of its own: a goal that blocks on other nodes'
-    answers (the executor's fetch loop) lets its node spin on the single-threaded
-    EventsExecutor, which delivers those answers meanwhile. body's exception is raised
-    here."""
+    answers (the executor's fetch loop) lets its node spin on one executor thread
+    (run_node's single), which delivers those answers meanwhile. body's exception is
+    raised here. Not on the EventsExecutor, which busy-waits on the await."""
     answer: Future = Future()
 
     def run() -> None:
