@@ -212,7 +212,7 @@ def test_executor_execute_callback_answers_unknown():
     robot = Raising("bad belief", latest=lambda _name: object())
     node = _stand_in(ExecutorNode, limits=LIMITS, robot=robot, _busy=lock)
     handle = GoalHandle(Execute.Goal())
-    result = ExecutorNode._execute(node, handle)
+    result = ExecutorNode._execute_blocking(node, handle)
     assert result.error_code == Execute.Result.UNKNOWN
     assert "bad belief in belief_from_msg" in result.error_msg and handle.status == "aborted"
     assert lock.acquire(blocking=False), "the executor's lock must be released"
@@ -223,7 +223,7 @@ def test_executor_fetch_callback_answers_unknown():
     node = _stand_in(ExecutorNode, config=ExecutorConfig(), robot=Raising("no camera"),
                      _busy=lock, state_pub=SimpleNamespace(publish=lambda _m: None))
     handle = GoalHandle(Fetch.Goal())
-    result = ExecutorNode._fetch(node, handle)
+    result = ExecutorNode._fetch_blocking(node, handle)
     assert result.error_code == Fetch.Result.UNKNOWN
     assert "no camera in observe" in result.error_msg and handle.status == "aborted"
     assert lock.acquire(blocking=False), "the executor's lock must be released"
@@ -236,7 +236,7 @@ def test_executor_fetch_callback_answers_unknown():
 def test_executor_fetch_goals_are_checked_at_the_door(goal):
     node = _stand_in(ExecutorNode, config=ExecutorConfig(), robot=Raising("unused"),
                      _busy=threading.Lock())
-    result = ExecutorNode._fetch(node, GoalHandle(goal))
+    result = ExecutorNode._fetch_blocking(node, GoalHandle(goal))
     assert result.error_code == Fetch.Result.INVALID_GOAL and result.error_msg
 
 
