@@ -111,9 +111,10 @@ class Robot(Protocol):
         view with no frame and an error when none came."""
         ...
 
-    def expected_view(self, estimate: FetchState) -> np.ndarray:
-        """The object index of each pixel of estimate rendered as the planner's
-        observation (-1 off objects): what the camera should see (scene_check)."""
+    def expected_view(self, estimate: FetchState) -> tuple[np.ndarray, np.ndarray]:
+        """The object index (-1 off objects) and z-depth of each pixel of estimate
+        rendered as the planner's observation: what the camera should see
+        (scene_check)."""
         ...
 
 
@@ -390,15 +391,17 @@ class FetchLoop:
         """The scene check of the frame after the goal PLACE; when it finds an object
         missing, once more on a fresh frame (perception can miss an object in one)."""
         cfg = self.config
-        expected = robot.expected_view(scene_estimate(belief, cfg.estimate_class_mismatch))
+        expected, depth = robot.expected_view(
+            scene_estimate(belief, cfg.estimate_class_mismatch))
         objects = len(belief.particles[0].objects)
         check = check_scene(expected, observation.depth > 0, objects, first_objects,
-                            cfg.scene_check)
+                            cfg.scene_check, depth, observation.depth)
         if check.complete or objects < first_objects:
             return check
         self.on_state(State.OBSERVE)
-        return check_scene(expected, robot.observe().depth > 0, objects, first_objects,
-                           cfg.scene_check)
+        again = robot.observe()
+        return check_scene(expected, again.depth > 0, objects, first_objects,
+                           cfg.scene_check, depth, again.depth)
 
     def _check_goal(self, robot: Robot) -> GoalCheck:
         self.on_state(State.OBSERVE)

@@ -197,12 +197,13 @@ class MotionPlanner:
         lift = timed(np.stack([realised.joint_goal, path[-1]]), lift_speed, timing.min_segment_s)
         return ExecutionPlan(realised, approach, lift, suction_on=realised.kind == PICK)
 
-    def expected_view(self, estimate: FetchState) -> np.ndarray:
-        """The object index of each pixel of estimate rendered at the planner's
-        observation size from the robot's camera (-1 off objects): what perception
-        should see if the estimate is right (scene_check)."""
+    def expected_view(self, estimate: FetchState) -> tuple[np.ndarray, np.ndarray]:
+        """The object index (-1 off objects) and z-depth (m) of each pixel of estimate
+        rendered at the planner's observation size from the robot's camera: what
+        perception should see if the estimate is right (scene_check)."""
         self.domain.show(estimate)
-        return self.domain.world.capture(self.domain.config.camera).segmentation
+        image = self.domain.world.capture(self.domain.config.camera)
+        return image.segmentation, image.depth
 
     def timed_back_off(self, path: np.ndarray) -> Segment:
         """Times for a back-off path (execution.back_off_path): the first leg, off what

@@ -231,7 +231,7 @@ class RosRobot:
         return GoalView(image_to_numpy(rgb_msg), image_to_numpy(depth_msg), intrinsics,
                         to_seconds(rgb_msg.header.stamp))
 
-    def expected_view(self, estimate: FetchState) -> np.ndarray:
+    def expected_view(self, estimate: FetchState) -> tuple[np.ndarray, np.ndarray]:
         return self.motion.expected_view(estimate)
 
     def initial_belief(self) -> ParticleBelief:

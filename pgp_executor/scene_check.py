@@ -14,8 +14,9 @@ estimate rendered with object segmentation against perception's object masks):
 
 * count: the belief holds fewer objects than the episode's first belief;
 * view: an object of the estimate that should cover at least ``min_pixels`` of the view
-  of which perception saw less than ``min_seen_fraction``, while no unexplained object
-  pixels (seen where the estimate has none) could be it standing a little elsewhere.
+  of which perception saw less than ``min_seen_fraction`` at its depth (an object seen
+  further back through the gap is another), while no unexplained object pixels (seen
+  where the estimate has none) could be it standing a little elsewhere.
 
 Pure numpy: the caller renders.
 """
@@ -32,10 +33,14 @@ class SceneCheckConfig:
     min_pixels: int = 8
     """Pixels (of 64 x 64) an object must cover in the estimate's render to be checked:
     fewer is an object hidden behind others or out of view, which no frame can confirm."""
-    min_seen_fraction: float = 0.3
-    """Share of those pixels perception must mark as an object. Poses are ~1 cm (a pixel)
-    off, so a present object's share is well above this; a vanished one's is the edge of
-    a neighbour's mask at most."""
+    min_seen_fraction: float = 0.1
+    """Share of those pixels perception must mark as an object. A vanished object's share
+    is the edge of a neighbour's mask at most (0 % in the swept-box test); a present one's
+    is lower than its pose error alone suggests when the estimate has it a few cm off:
+    24 % on demo round 6's known-classes seed 0, whose success 0.3 withheld."""
+    depth_margin: float = 0.03
+    """Metres an observed object pixel may lie behind the estimate's object surface and
+    still count as that object (perception's poses are ~1 cm off)."""
     misplaced_fraction: float = 0.5
     """Unexplained object pixels, as a share of the missing object's expected ones, that
     could be the same object seen elsewhere (the belief had it wrong; it did not fall)."""
@@ -55,16 +60,24 @@ class SceneCheck:
 
 
 def check_scene(expected: np.ndarray, observed: np.ndarray, objects: int,
-                first_objects: int, config: SceneCheckConfig | None = None) -> SceneCheck:
+                first_objects: int, config: SceneCheckConfig | None = None,
+                expected_depth: np.ndarray | None = None,
+                observed_depth: np.ndarray | None = None) -> SceneCheck:
     """expected: (H, W) object index of the scene estimate's render (-1 off objects);
     observed: (H, W) bool, perception's object pixels in the latest frame; objects and
-    first_objects: how many objects the belief holds now and held at the start."""
+    first_objects: how many objects the belief holds now and held at the start. With the
+    depths (z, m) of the render and of the frame, an object pixel seen more than
+    depth_margin behind where the estimate's object should be is not that object (a box
+    that stood behind the vanished one, seen through the gap)."""
     cfg = config or SceneCheckConfig()
     if expected.shape != observed.shape:
         raise ValueError(f"render {expected.shape} and observation {observed.shape} differ")
     if objects < first_objects:
         return SceneCheck(False, f"the belief holds {objects} objects of the {first_objects} "
                                  "it started with: one vanished from the camera's view")
+    present = observed
+    if expected_depth is not None and observed_depth is not None:
+        present = observed & (observed_depth <= expected_depth + cfg.depth_margin)
     explained = _dilated(expected >= 0)
     unexplained = int(np.count_nonzero(observed & ~explained))
     for index in np.unique(expected[expected >= 0]):
@@ -72,7 +85,7 @@ def check_scene(expected: np.ndarray, observed: np.ndarray, objects: int,
         count = int(np.count_nonzero(pixels))
         if count < cfg.min_pixels:
             continue
-        seen = float(np.count_nonzero(observed & pixels)) / count
+        seen = float(np.count_nonzero(present & pixels)) / count
         if seen < cfg.min_seen_fraction and unexplained < cfg.misplaced_fraction * count:
             return SceneCheck(False, f"object {int(index)} should cover {count} px of the "
                                      f"camera's view but perception sees {seen:.0%} of it "

@@ -78,7 +78,7 @@ class InProcessRobot(SimulationArm):
             self.acted.append(execution.executed)
         return execution.outcome
 
-    def expected_view(self, estimate: FetchState) -> np.ndarray:
+    def expected_view(self, estimate: FetchState) -> tuple[np.ndarray, np.ndarray]:
         return self.motion.expected_view(estimate)
 
     def observe_goal(self) -> GoalView:

@@ -53,3 +53,13 @@ def test_bad_input_is_refused():
         check_scene(np.full((64, 64), -1), np.zeros((32, 32), bool), 1, 1)
     with pytest.raises(ValueError):
         SceneCheckConfig(min_seen_fraction=0.0)
+
+
+def test_an_object_seen_behind_where_one_should_stand_is_another():
+    """Object 0 vanished; the box that stood behind it fills its pixels, 10 cm further."""
+    expected = _view()
+    depth = np.where(expected >= 0, 0.4, 0.0).astype(np.float32)
+    observed = expected >= 0
+    behind = np.where(expected == 0, 0.5, depth).astype(np.float32)
+    assert not check_scene(expected, observed, 2, 2, None, depth, behind).complete
+    assert check_scene(expected, observed, 2, 2, None, depth, depth + 0.01).complete
