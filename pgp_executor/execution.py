@@ -25,7 +25,6 @@ import numpy as np
 from pgp_executor.loop import ActOutcome
 from pgp_executor.motion import Failure, MotionError, MotionPlanner, Segment
 from pgp_fetch import FetchAction, FetchState
-from pgp_world.fixtures import in_goal_square
 
 
 class Arm(Protocol):
@@ -87,10 +86,9 @@ class ExecutionConfig:
     stalled_release_height: float = 0.05
     """A PLACE whose final descent is blocked this close (m) above the planned release
     lets go where it stopped: the held object has met the surface, hanging lower than the
-    estimate put it. Blocked higher, the arm backs off, except over the goal table: only
-    the table is below a goal PLACE's descent, so the held object rests on it wherever
-    it stops (demo round 6 seeds 16 and 19: a blindly picked object hung 5-10 cm lower
-    than believed, three goal PLACEs backed off and the episode gave up)."""
+    estimate put it. Blocked higher, the arm backs off: round 6's batch B released goal
+    PLACEs at any height (a blindly picked object hanging lower than believed) and 3 of
+    13 released objects fell off the goal table, held partly beyond its edge."""
 
 
 def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: FetchState,
@@ -156,14 +154,12 @@ def _low_stall(motion: MotionPlanner, approach: Segment, planned: FetchAction,
                estimate: FetchState, joints: np.ndarray, config: ExecutionConfig
                ) -> FetchAction | None:
     """The PLACE as it would be released at joints, if the arm stopped on the final
-    descent over the goal table or within stalled_release_height above the planned
-    release; else None."""
+    descent within stalled_release_height above the planned release; else None."""
     if stalled_leg(approach, joints) != len(approach.positions) - 2:
         return None
     released = motion.released_at(planned, estimate, joints)
     height = float(released.place_position[2] - planned.place_position[2])
-    over_goal = in_goal_square(planned.place_position[:2])
-    return released if over_goal or height <= config.stalled_release_height else None
+    return released if height <= config.stalled_release_height else None
 
 
 def _backed_off(motion: MotionPlanner, arm: Arm, approach: Segment, planned: FetchAction,

@@ -9,7 +9,6 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from pgp_executor.execution import ExecutionConfig, run_action
 from pgp_executor.goal_check import GoalView
 from pgp_executor.loop import (
     ActOutcome,
@@ -639,13 +638,11 @@ def test_a_refused_update_with_an_object_on_the_cup_ends_the_episode_with_the_re
     assert robot.initial_beliefs == 1
 
 
-@pytest.mark.parametrize("cabinet_limit", [0.05, 0.01])
-def test_a_place_whose_object_meets_the_table_early_is_released_there(cabinet_limit: float):
+def test_a_place_whose_object_meets_the_table_early_is_released_there():
     """The estimate has the held box hanging 3 cm higher on the cup than it really does:
     the descent to the goal table is blocked 3 cm above the planned release, and the
     box is let go there (not backed off), resting on the table; the filter hears of the
-    release where the cup stopped. So it is with a stalled_release_height below the 3 cm
-    too: only the table is below a goal PLACE's descent."""
+    release where the cup stopped."""
     robot = InProcessRobot(seed=3)
     try:
         truth = state_from_world(robot.sim.world)
@@ -662,9 +659,8 @@ def test_a_place_whose_object_meets_the_table_early_is_released_there(cabinet_li
                             np.array([*GOAL_CENTER, GOAL_TOP + held.size[2] / 2
                                       + domain.config.place_drop]),
                             0.0, np.zeros(6), np.zeros((0, 6)))
-        execution = run_action(robot.motion, robot, place, estimate,
-                               config=ExecutionConfig(stalled_release_height=cabinet_limit))
-        outcome, executed = execution.outcome, execution.executed
+        outcome = robot.act(place, estimate)
+        executed = robot.acted[-1]
         holding = robot.sim.world.holding
         robot.sim.advance_to(robot.sim.sim_time + 1.0)
         box = state_from_world(robot.sim.world).objects[2]
