@@ -279,7 +279,7 @@ def main() -> None:
     # for its worker) rclpy's experimental EventsExecutor busy-waits (ros2/rclpy#1405,
     # fixed by #1469 after these Jazzy wheels): a core spun and held the GIL against the
     # update's own thread through every update of the demo (docs/performance.md, round 6).
-    raise SystemExit(run_node(BeliefNode, single=True))
+    raise SystemExit(run_node(BeliefNode, executor="single"))
 
 
 if __name__ == "__main__":

@@ -175,8 +175,9 @@ class EpisodeResult:
     history: History | None = None
     message: str = ""
     goal_checks: list[GoalCheck] = field(default_factory=list)
-    scene_checks: list[SceneCheck] = field(default_factory=list)
     """The goal camera's verdicts after the episode's goal PLACEs, in order."""
+    scene_checks: list[SceneCheck] = field(default_factory=list)
+    """The scene checks after the goal camera saw the target, in order."""
 
 
 def scene_estimate(belief: ParticleBelief, class_mismatch: float) -> FetchState:

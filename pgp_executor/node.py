@@ -222,7 +222,7 @@ def main() -> int:
     # the Python executor: 6 threads cost 18-20% of a core at rest (benchmark_idle_graph),
     # and the EventsExecutor busy-waits while a goal's coroutine awaits its thread
     # (ros2/rclpy#1405: a core spun through every episode, docs/performance.md round 6).
-    return run_node(ExecutorNode, single=True)
+    return run_node(ExecutorNode, executor="single")
 
 
 if __name__ == "__main__":

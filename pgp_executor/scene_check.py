@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 
 
 @dataclass(frozen=True)
@@ -96,8 +97,4 @@ def check_scene(expected: np.ndarray, observed: np.ndarray, objects: int,
 
 def _dilated(mask: np.ndarray) -> np.ndarray:
     """mask grown by one pixel in the 8 directions (the estimate's poses are ~1 px off)."""
-    grown = mask.copy()
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            grown |= np.roll(np.roll(mask, dy, axis=0), dx, axis=1)
-    return grown
+    return binary_dilation(mask, structure=np.ones((3, 3), dtype=bool))

@@ -274,7 +274,7 @@ class PerceptionNode(LifecycleNode):
 
 
 def main() -> None:
-    raise SystemExit(run_node(PerceptionNode, events=True))
+    raise SystemExit(run_node(PerceptionNode, executor="events"))
 
 
 if __name__ == "__main__":

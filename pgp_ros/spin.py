@@ -11,7 +11,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Literal, TypeVar
 
 import rclpy
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
@@ -21,6 +21,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 T = TypeVar("T")
+ExecutorKind = Literal["multi", "single", "events"]
 
 
 def stop_event_on_signals() -> threading.Event:
@@ -36,12 +37,11 @@ def stop_event_on_signals() -> threading.Event:
 
 
 def run_node(make_node: Callable[[], Node], num_threads: int = 4,
-             args: list[str] | None = None, events: bool = False,
-             single: bool = False) -> int:
-    """Build the node, spin it until a signal, clean up: on a multi-threaded executor;
-    with single on one thread of rclpy's Python executor, for nodes whose callbacks
-    never block (their work runs in threads of their own); with events on rclpy's
-    (experimental, C++) EventsExecutor, one thread too, for such nodes that also have no
+             args: list[str] | None = None, executor: ExecutorKind = "multi") -> int:
+    """Build the node, spin it until a signal, clean up, on one of rclpy's executors:
+    "multi", num_threads threads; "single", one thread of the Python executor, for nodes
+    whose callbacks never block (their work runs in threads of their own); "events", the
+    experimental C++ EventsExecutor, one thread too, for such nodes that also have no
     coroutine callbacks: a coroutine awaiting a Future makes it busy-wait
     (ros2/rclpy#1405). rclpy's Python executors rebuild a wait set in Python at each
     wake: with /clock, joint states and images arriving, idle nodes spent a third of a
@@ -59,14 +59,14 @@ def run_node(make_node: Callable[[], Node], num_threads: int = 4,
         print(f"bad parameters: {err}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = (EventsExecutor() if events else SingleThreadedExecutor() if single
-                else MultiThreadedExecutor(num_threads=num_threads))
-    executor.add_node(node)
+    spinner = {"events": EventsExecutor, "single": SingleThreadedExecutor,
+               "multi": lambda: MultiThreadedExecutor(num_threads=num_threads)}[executor]()
+    spinner.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
+            spinner.spin_once(timeout_sec=0.05)
     finally:
-        executor.shutdown(timeout_sec=2.0)
+        spinner.shutdown(timeout_sec=2.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
@@ -75,7 +75,7 @@ def run_node(make_node: Callable[[], Node], num_threads: int = 4,
 async def in_thread(body: Callable[[], T], name: str) -> T:
     """Await body() run in a thread of its own: a goal that blocks on other nodes'
     answers (the executor's fetch loop) lets its node spin on one executor thread
-    (run_node's single), which delivers those answers meanwhile. body's exception is
+    (run_node's "single"), which delivers those answers meanwhile. body's exception is
     raised here. Not on the EventsExecutor, which busy-waits on the await."""
     answer: Future = Future()
 

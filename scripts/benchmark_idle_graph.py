@@ -27,7 +27,7 @@ RECORDER_MODULE = "pgp_bag.recorder"
 
 def node_processes() -> dict[str, int]:
     """module name (e.g. pgp_planner.node) -> pid, for every running `python -m *.node`
-and the bag recorder."""
+    and the bag recorder."""
     found = {}
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
