@@ -36,6 +36,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pgp_belief.generator import BeliefGenerationError, BeliefGenerator, object_pose
+from pgp_belief.held_pose import (
+    HeldPoseConfig,
+    fit_held_pose,
+    improves,
+    target_seen_hanging,
+    with_held_pose,
+)
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.observation import CloudConfig, foreground_cloud
 from pgp_fetch import PICK, FetchAction, FetchState, read_state, role_chamfer
@@ -68,6 +75,9 @@ class FilterConfig:
     """A detection whose pose samples' median lies this close (m, in xy) to the object on
     the cup is that object, hanging in view: fresh particles carry it, so the generator
     must not also stand it on the shelf below (a phantom there left no PLACE free)."""
+    held_pose: HeldPoseConfig = field(default_factory=HeldPoseConfig)
+    """After a PICK that grasped, the held object's class and pose are fitted to the
+    camera's view of it hanging (pgp_belief.held_pose)."""
 
 
 class UpdateStopped(RuntimeError):  # noqa: N818 - says what happened
@@ -325,6 +335,33 @@ class ParticleFilter:
             [*held.position[:2], top - shape.size[2] / 2]))
         objects = tuple(lifted if i == state.held else o for i, o in enumerate(state.objects))
         return dataclasses.replace(state, objects=objects, cloud=None)
+
+    def held_as_observed(self, states: Sequence[FetchState], frame: ObservedFrame
+                         ) -> list[FetchState]:
+        """states with a held target's class and pose fitted to the frame's cloud
+        (pgp_belief.held_pose) when the camera sees it hanging, on the first holding
+        state and given to every holding one: after a blind grasp they all hold the
+        tool the cup met, hanging where it hangs. The states' joints must be the arm's
+        when the frame was taken. (A held box was PICKed where the camera saw it, so
+        its pose is known.)"""
+        observed = foreground_cloud(frame.rgb, frame.depth, self.camera, self.config.cloud)
+        states = list(states)
+        holding = [s for s in states if s.held >= 0 and s.objects[s.held].is_target]
+        cfg = self.config
+        if not holding or not target_seen_hanging(
+                observed, self.domain.world.tool_pose(holding[0].joints)[0], cfg.held_pose):
+            return states
+        first = holding[0]
+        classes = [k for k in scenario_classes(self.domain.scenario) if CLASSES[k].is_target]
+
+        def distance() -> float:
+            return role_chamfer(observed, self.particle_cloud(), cfg.empty_distance)
+
+        fit = fit_held_pose(self.domain, first, classes, distance, cfg.held_pose)
+        if not improves(fit, cfg.held_pose):
+            return states
+        return [with_held_pose(s, fit.pose) if s.held >= 0 and s.objects[s.held].is_target
+                else s for s in states]
 
     def _grasped(self, state: FetchState, index: int) -> FetchState:
         """state with object index hanging on the cup at the state's joints."""

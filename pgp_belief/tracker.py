@@ -4,7 +4,9 @@ The belief node's whole job without ROS. Detections arrive (perceive): with no b
 yet, the generator builds one from them; later ones are kept for reinvigoration only.
 After each executed step (update) the particle filter moves the belief on, and the
 hidden target's guesses are redrawn consistent with every view and miss so far
-(pgp_belief/hidden_target.py: resampling alone collapsed them onto one wrong place); an update
+(pgp_belief/hidden_target.py: resampling alone collapsed them onto one wrong place), and
+after a grasp a held target the camera sees hanging gets the class and pose that explain
+that view, at the arm's real joints (pgp_belief/held_pose.py); an update
 that fails (typed errors below, InputRejected from the message checks) or is stopped
 (UpdateStopped: cancel, deadline) leaves the belief as it was. reset forgets it.
 Randomness comes from the caller (a generator per input), so the same input on the same
@@ -106,7 +108,8 @@ class BeliefTracker:
         if self.belief is None:
             raise NoBeliefError("no belief yet: wait for detections before updates")
         camera = self.camera(frame.depth.shape)
-        result = ParticleFilter(self.generator, camera, self.config).update(
+        particle_filter = ParticleFilter(self.generator, camera, self.config)
+        result = particle_filter.update(
             self.belief.particles, self.belief.weights, action, frame, self.evidence, rng,
             should_stop, on_progress)
         if action.kind == PICK and not frame.grasp_contact:
@@ -116,6 +119,8 @@ class BeliefTracker:
         if self.joints is not None:  # the Belief message's particles stand at these
             world = self.generator.domain.world
             particles = [with_arm_at(world, s, self.joints) for s in particles]
+        if action.kind == PICK and frame.grasp_contact:
+            particles = particle_filter.held_as_observed(particles, frame)
         self.hidden.add_view(particles[0])
         self.belief = TrackedBelief(particles, result.weights, result.reinvigorated,
                                     result.contradicted)
