@@ -9,6 +9,8 @@
 #   respawn     restart the node when it dies, with backoff (default true)
 #   managed     a lifecycle node the launcher configures and activates (default false),
 #               after each restart too; a failed configure stops the launch with its reason
+#   configure_after  managed nodes listed earlier that must be active before this managed
+#               node is configured (default none: all come up in parallel)
 #   env, args   extra environment variables / arguments before --ros-args (optional)
 #   nice        scheduling niceness 0-19 (default 0): the nodes off the planning path
 #               yield the CPU to the planner (and sim_bridge's real-time loop) on 2 cores
@@ -74,6 +76,11 @@ nodes:
   - name: pgp_planner
     module: pgp_planner.node
     managed: true
+    # Perception is what the first step waits on: it loads in ~4 s alone but took ~13 s
+    # beside the planner's three processes loading torch and PyBullet (the planner had
+    # 5 s to spare). Configured after it, the planner loads while the first view is
+    # perceived and believed.
+    configure_after: [pgp_perception]
     env: {OMP_NUM_THREADS: "1"}
     parameters:
       use_sim_time: false  # its deadlines are wall time; /clock would only wake it

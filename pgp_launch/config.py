@@ -60,6 +60,11 @@ class NodeSpec:
     # A lifecycle node: started with autostart false, then configured and activated by
     # the launcher (pgp_launch/lifecycle.py), also after each restart.
     managed: bool = False
+    # Managed nodes listed earlier that must be active before this one is configured: a
+    # node whose models the first step needs later (the planner's three processes load
+    # torch and PyBullet) leaves the 2 cores to one the first step waits on (perception,
+    # which loads in ~4 s alone and took ~13 s beside the planner's load).
+    configure_after: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -93,7 +98,8 @@ class GraphConfig:
     restart: RestartPolicy = field(default_factory=RestartPolicy)
     ready_timeout_s: float = 30.0
     # How long a managed node may take to configure and activate (it loads its models),
-    # counted from its appearance in the graph; managed nodes come up in parallel.
+    # counted from the start of its bring-up; managed nodes come up in parallel, each
+    # once the nodes of its configure_after are active.
     configure_timeout_s: float = 180.0
     # SIGTERM to SIGKILL grace period when stopping.
     stop_timeout_s: float = 5.0
@@ -161,7 +167,7 @@ def _node(index: int, data: Any) -> NodeSpec:
     where = f"nodes[{index}]"
     data = _mapping(where, data)
     _check_keys(where, data, {"name", "module", "parameters", "respawn", "env", "args", "nice",
-                              "managed"})
+                              "managed", "configure_after"})
     for key in ("name", "module"):
         if not isinstance(data.get(key), str) or not data[key]:
             raise GraphConfigError(f"{where}: '{key}' must be a non-empty string")
@@ -180,7 +186,32 @@ def _node(index: int, data: Any) -> NodeSpec:
         args=tuple(str(a) for a in data.get("args") or ()),
         nice=nice,
         managed=bool(data.get("managed", False)),
+        configure_after=_names(f"{where}.configure_after", data.get("configure_after")),
     )
+
+
+def _names(where: str, value: Any) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise GraphConfigError(f"{where}: expected a list of node names")
+    return tuple(value)
+
+
+def _check_configure_after(nodes: tuple[NodeSpec, ...]) -> None:
+    """configure_after names managed nodes listed earlier (so the order has no cycle)."""
+    earlier: set[str] = set()
+    for node in nodes:
+        for name in node.configure_after:
+            if not node.managed:
+                raise GraphConfigError(
+                    f"node {node.name}: configure_after is for managed nodes only")
+            if name not in earlier:
+                raise GraphConfigError(
+                    f"node {node.name}: configure_after {name!r} is not a managed node "
+                    "listed before it")
+        if node.managed:
+            earlier.add(node.name)
 
 
 def _record(data: Any) -> RecordConfig:
@@ -248,6 +279,7 @@ def parse_graph_config(data: Any) -> GraphConfig:
     names = [n.name for n in nodes]
     if duplicates := sorted({n for n in names if names.count(n) > 1}):
         raise GraphConfigError(f"graph: duplicate node names {duplicates}")
+    _check_configure_after(nodes)
     restart_data = _mapping("restart", data.get("restart"))
     _check_keys("restart", restart_data, set(RestartPolicy.__dataclass_fields__))
     defaults = GraphConfig(nodes=nodes)

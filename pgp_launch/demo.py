@@ -201,11 +201,15 @@ def run_demo_episode(
     planning: dict[int, float] = {}
     states: list[str] = []
     start = time.monotonic()
-    with Graph(config, **graph_kwargs) as graph:
+    graph = Graph(config, **graph_kwargs).start()
+    try:
+        # The demo's own node joins while the graph comes up, so discovery and the first
+        # overlay are not waited for after it is ready (about 2 s of every episode).
         client = RosClient(graph.domain_id, name="pgp_demo")
         try:
             watcher = Watcher(client, echo)
             fetch = RaceFreeActionClient(client.node, Fetch, "/pgp_executor/fetch")
+            graph.wait_ready()
             if not fetch.wait_for_server(timeout_sec=60.0):
                 raise EpisodeError("the executor's Fetch action never appeared")
             wait_for(lambda: watcher.overlay is not None, 120.0, "perception's first overlay")
@@ -233,8 +237,10 @@ def run_demo_episode(
             truth = watcher.truth
         finally:
             client.close()
-        bag = graph.bag_path
-        log_dir = graph.log_dir
+    finally:
+        graph.stop()
+    bag = graph.bag_path
+    log_dir = graph.log_dir
     wall = time.monotonic() - start
     return EpisodeRecord(
         settings=settings,

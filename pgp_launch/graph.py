@@ -58,20 +58,28 @@ def _print(message: str) -> None:
 
 class _BringUps:
     """The managed nodes' bring-ups of one wait_ready, each in its own thread, started
-    when its node appears; raise_first gives the first failure in graph order."""
+    when its node appears and the nodes it is configured after are active; raise_first
+    gives the first failure in graph order."""
 
     def __init__(self, graph: Graph) -> None:
         self.graph = graph
         self.managed = [name for name, proc in graph.processes.items() if proc.spec.managed]
         self.threads: dict[str, threading.Thread] = {}
         self.errors: dict[str, NodeConfigureError] = {}
+        self.present: set[str] = set()
+        self.active: set[str] = set()
+        self.lock = threading.Lock()
 
     def start(self, present: list[str]) -> None:
-        for name in present:
-            if name in self.managed and name not in self.threads:
-                self.threads[name] = threading.Thread(
-                    target=self._bring_up, args=(name,), name=f"bring-up-{name}")
-                self.threads[name].start()
+        with self.lock:
+            self.present.update(present)
+            for name in self.managed:
+                after = self.graph.processes[name].spec.configure_after
+                if name in self.present and name not in self.threads and \
+                        all(a in self.active for a in after):
+                    self.threads[name] = threading.Thread(
+                        target=self._bring_up, args=(name,), name=f"bring-up-{name}")
+                    self.threads[name].start()
 
     def _bring_up(self, name: str) -> None:
         graph = self.graph
@@ -86,10 +94,20 @@ class _BringUps:
             graph._announce(str(self.errors[name]))
         else:
             graph._announce(f"{name} configured and active")
+            with self.lock:
+                self.active.add(name)
+            self.start([])
 
     def join(self) -> None:
-        for thread in self.threads.values():
-            thread.join()
+        """Wait for every bring-up, those started by another's end included (a node
+        whose prerequisite failed is never configured: raise_first names the failure)."""
+        while True:
+            with self.lock:
+                running = [t for t in self.threads.values() if t.is_alive()]
+            if not running:
+                return
+            for thread in running:
+                thread.join()
 
     def raise_first(self) -> None:
         if self.errors:

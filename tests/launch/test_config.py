@@ -75,6 +75,17 @@ def test_use_sim_time_goes_to_every_node_but_the_clock_publisher() -> None:
          "record.compression"),
         ({"nodes": [{"name": "a", "module": "m", "nice": 25}]}, "'nice' must be an integer"),
         ({"nodes": [{"name": "a", "module": "m", "nice": "low"}]}, "'nice' must be an integer"),
+        ({"nodes": [{"name": "a", "module": "m", "configure_after": "b"}]},
+         "configure_after: expected a list"),
+        ({"nodes": [{"name": "a", "module": "m", "managed": True},
+                    {"name": "b", "module": "m", "configure_after": ["a"]}]},
+         "for managed nodes only"),
+        ({"nodes": [{"name": "a", "module": "m", "managed": True, "configure_after": ["b"]},
+                    {"name": "b", "module": "m", "managed": True}]},
+         "not a managed node listed before it"),
+        ({"nodes": [{"name": "a", "module": "m"},
+                    {"name": "b", "module": "m", "managed": True, "configure_after": ["a"]}]},
+         "not a managed node listed before it"),
     ],
 )
 def test_malformed_graphs_name_the_fault(document: dict, fragment: str) -> None:

@@ -30,8 +30,9 @@ def _graph(perception: dict, planner: bool = True) -> GraphConfig:
                       {"image_width": 96, "image_height": 72, "camera_rate_hz": 2.0,
                        "goal_camera_enable": False}),
              NodeSpec("pgp_perception", "pgp_perception.node", perception, managed=True)]
-    if planner:
-        nodes.append(NodeSpec("pgp_planner", "pgp_planner.node", {}, managed=True))
+    if planner:  # configured once perception is active, as in config/graph.yaml
+        nodes.append(NodeSpec("pgp_planner", "pgp_planner.node", {}, managed=True,
+                              configure_after=("pgp_perception",)))
     return GraphConfig(nodes=tuple(nodes), use_sim_time=True, clock_publisher="sim_bridge",
                        ready_timeout_s=60.0, configure_timeout_s=180.0)
 
@@ -39,8 +40,8 @@ def _graph(perception: dict, planner: bool = True) -> GraphConfig:
 def test_the_launcher_brings_managed_nodes_up_and_they_serve(tmp_path: Path) -> None:
     announced: list[str] = []
     with Graph(_graph(PERCEPTION), log_root=tmp_path, announce=announced.append) as graph:
-        assert any("pgp_perception configured and active" in a for a in announced)
-        assert any("pgp_planner configured and active" in a for a in announced)
+        up = [a.split()[0] for a in announced if a.endswith("configured and active")]
+        assert up == ["pgp_perception", "pgp_planner"]
         client = RosClient(graph.domain_id, name="lifecycle_probe")
         manager = LifecycleManager(graph.domain_id)
         try:
@@ -99,11 +100,14 @@ def test_the_launcher_brings_managed_nodes_up_and_they_serve(tmp_path: Path) -> 
 def test_a_failed_configure_is_reported_with_its_reason(tmp_path: Path) -> None:
     broken = {**PERCEPTION, "detector_path": "models/perception/no_such_detector.pt"}
     announced: list[str] = []
-    graph = Graph(replace(_graph(broken, planner=False), configure_timeout_s=90.0),
+    graph = Graph(replace(_graph(broken), configure_timeout_s=90.0),
                   log_root=tmp_path, announce=announced.append)
     with pytest.raises(NodeConfigureError) as caught, graph:
         pass
     assert caught.value.name == "pgp_perception"
+    # The planner, configured after perception, was never configured.
+    assert not any(a.startswith("pgp_planner") for a in announced)
+    assert "pgp_planner configured" not in (graph.log_dir / "pgp_planner.log").read_text()
     assert "configure failed" in str(caught.value)
     assert "no_such_detector.pt" in caught.value.reason
     assert any("pgp_perception failed to come up" in a and "pgp_perception.log" in a
