@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from pgp_fetch.domain import FetchDomain
-from pgp_fetch.sampling import face_grid_from_centre
 from pgp_fetch.types import FetchState, ObjectPose
 from pgp_perception.classes import CLASSES
 from pgp_world.transforms import yaw_quaternion
@@ -73,7 +72,8 @@ def _yaws(class_index: int, steps: int) -> np.ndarray:
 def _grid_poses(size: np.ndarray, tip: np.ndarray, yaws: np.ndarray,
                 config: HeldPoseConfig) -> Iterator[tuple[float, np.ndarray]]:
     """(yaw, centre xy) with the tip over grid points of the footprint."""
-    grid = face_grid_from_centre(config.face_extent, config.face_steps)
+    axis = np.linspace(-config.face_extent, config.face_extent, config.face_steps)
+    grid = [(fx, fy) for fx in axis for fy in axis]
     for yaw in yaws:
         cos, sin = math.cos(yaw), math.sin(yaw)
         for fx, fy in grid:

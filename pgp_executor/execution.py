@@ -89,6 +89,12 @@ class ExecutionConfig:
     estimate put it. Blocked higher, the arm backs off: round 6's batch B released goal
     PLACEs at any height (a blindly picked object hanging lower than believed) and 3 of
     13 released objects fell off the goal table, held partly beyond its edge."""
+    held_view_height: float = 0.85
+    """After a grasp the cup rises on to this height (m, tip z) when its lift ended
+    lower, so that the camera sees the held object above the 12 cm boxes and the belief
+    can fit its pose (pgp_belief/held_pose.py): a blind PICK meets a tall object above the
+    planned contact, and back at the approach pose a drill hung behind the boxes
+    (validation seed 106). The rise is left out where it has no collision-free motion."""
 
 
 def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: FetchState,
@@ -113,7 +119,9 @@ def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: F
         return Execution(ActOutcome(False, arm.contact(), f"{errors[0]}{tried}", moved=False,
                                     failure=errors[0].failure), None)
     stage("approach", 0.1)
-    ok, why = arm.follow(plan.approach)
+    ok, why = arm.follow(plan.transfer)
+    if ok:
+        ok, why = arm.follow(plan.descent)
     executed, descent = plan.action, ""
     if not ok and plan.suction_on and arm.touching():
         # The descent met the object before its end (the estimate's top face was low):
@@ -147,6 +155,14 @@ def run_action(motion: MotionPlanner, arm: Arm, action: FetchAction, estimate: F
         return Execution(ActOutcome(False, arm.contact(), "grasp lost during the lift",
                                     failure=Failure.GRASP_LOST),
                          executed)
+    if plan.suction_on and (rise := motion.raised(arm.joints(), config.held_view_height,
+                                                  plan.action.object_index)) is not None:
+        stage("rise", 0.8)
+        arm.follow(rise)  # blocked, the arm stays where it stopped: the belief reads joints
+        if not arm.holding():
+            return Execution(ActOutcome(False, arm.contact(), "grasp lost during the rise",
+                                        failure=Failure.GRASP_LOST),
+                             executed)
     return Execution(ActOutcome(True, arm.contact()), executed)
 
 

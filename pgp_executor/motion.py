@@ -69,6 +69,12 @@ class MotionTiming:
     at the planned contact (the scene estimate's top face was too high), as far down as
     the planner's simulation of a PICK goes (FetchDomain.guard_depth)."""
     min_segment_s: float = 0.2
+    guard_tolerance: float = 0.02
+    """Path tolerance (rad) of the final descent and the probes below it: the arm stops
+    as soon as something blocks it. Unguarded, a blind PICK's descent that met a tool
+    above the planned contact pushed on it until the trajectory's end plus the 1 s
+    settle, and tipped it off the shelf's open back (validation seed 115, test seed 19
+    of round 6). Free descents lag the trajectory by under 0.005 rad."""
 
 
 @dataclass(frozen=True)
@@ -134,6 +140,10 @@ class Segment:
 
     positions: np.ndarray
     times: np.ndarray
+    path_tolerance: float | None = None
+    """A guarded move: the robot stops where a joint lags this far (rad) behind the
+    segment (FollowJointTrajectory's path_tolerance: what blocks the arm stops it);
+    None: not checked."""
 
 
 @dataclass(frozen=True)
@@ -151,12 +161,21 @@ class Descent:
 
 @dataclass(frozen=True)
 class ExecutionPlan:
-    """Move to the approach and down to the contact, switch suction, lift."""
+    """Move to the approach pose (transfer), down to the contact (a guarded descent),
+    switch suction, lift."""
 
     action: FetchAction
-    approach: Segment
+    transfer: Segment
+    descent: Segment
     lift: Segment
     suction_on: bool
+
+    @property
+    def approach(self) -> Segment:
+        """transfer and descent as one segment (where a blocked approach stopped)."""
+        return Segment(np.vstack([self.transfer.positions, self.descent.positions[1:]]),
+                       np.concatenate([self.transfer.times,
+                                       self.transfer.times[-1] + self.descent.times[1:]]))
 
 
 def timed(path: np.ndarray, speed: float, minimum: float) -> Segment:
@@ -188,14 +207,12 @@ class MotionPlanner:
         if np.max(np.abs(path[0] - estimate.joints)) > 1e-6:
             path = np.vstack([estimate.joints, path])
         transfer = timed(path, timing.max_joint_speed, timing.min_segment_s)
-        descent = timed(np.stack([path[-1], realised.joint_goal]), timing.contact_speed,
-                        timing.min_segment_s)
-        approach = Segment(
-            np.vstack([transfer.positions, descent.positions[1:]]),
-            np.concatenate([transfer.times, transfer.times[-1] + descent.times[1:]]))
+        descent = dataclasses.replace(
+            timed(np.stack([path[-1], realised.joint_goal]), timing.contact_speed,
+                  timing.min_segment_s), path_tolerance=timing.guard_tolerance)
         lift_speed = timing.contact_speed if realised.kind == PICK else timing.release_lift_speed
         lift = timed(np.stack([realised.joint_goal, path[-1]]), lift_speed, timing.min_segment_s)
-        return ExecutionPlan(realised, approach, lift, suction_on=realised.kind == PICK)
+        return ExecutionPlan(realised, transfer, descent, lift, suction_on=realised.kind == PICK)
 
     def expected_view(self, estimate: FetchState) -> tuple[np.ndarray, np.ndarray]:
         """The object index (-1 off objects) and z-depth (m) of each pixel of estimate
@@ -224,6 +241,25 @@ class MotionPlanner:
         world = self.domain.world
         tip, orientation = world.tool_pose(joints)
         target = world.inverse_kinematics(tip - np.array([0.0, 0.0, depth]), orientation,
+                                          seed=joints)
+        if target is None:
+            return None
+        path = np.stack([joints, target])
+        if self.domain.path_collides(path, (picked,)):
+            return None
+        return dataclasses.replace(timed(path, self.timing.contact_speed,
+                                         self.timing.min_segment_s),
+                                   path_tolerance=self.timing.guard_tolerance)
+
+    def raised(self, joints: np.ndarray, height: float, picked: int) -> Segment | None:
+        """A slow straight move of the cup up to `height` (m, tip z) from joints; None when
+        the cup is already that high, it has no IK, or the arm would hit anything but the
+        picked object in the scene estimate (the world shows it since plan())."""
+        world = self.domain.world
+        tip, orientation = world.tool_pose(joints)
+        if tip[2] >= height:
+            return None
+        target = world.inverse_kinematics(np.array([tip[0], tip[1], height]), orientation,
                                           seed=joints)
         if target is None:
             return None

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from action_msgs.msg import GoalStatus
 from control_msgs.action import FollowJointTrajectory
+from control_msgs.msg import JointTolerance
 from diagnostic_msgs.msg import DiagnosticStatus
 from pgp_interfaces.action import Plan, UpdateBelief
 from pgp_interfaces.msg import Belief, DetectionArray, HistoryStep, Observation, SuctionState
@@ -381,6 +382,9 @@ class RosRobot:
         goal.trajectory.points = [
             JointTrajectoryPoint(positions=q.tolist(), time_from_start=to_duration(t))
             for q, t in zip(segment.positions[1:], segment.times[1:], strict=True)]
+        if segment.path_tolerance is not None:
+            goal.path_tolerance = [JointTolerance(name=name, position=segment.path_tolerance)
+                                   for name in self.limits.names]
         if not self.trajectory.wait_for_server(timeout_sec=self.config.answer_timeout_s):
             return False, "the trajectory action is not available"
         handle = self._future(self.trajectory.send_goal_async(goal), self.config.answer_timeout_s,

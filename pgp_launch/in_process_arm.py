@@ -10,7 +10,7 @@ import numpy as np
 from pgp_executor.motion import Segment
 from pgp_fetch import FetchState, SceneKey, ensure_scene, load_state
 from sim_bridge.simulation import Simulation, TrajectoryStatus
-from sim_bridge.trajectory import JointTrajectoryPlan
+from sim_bridge.trajectory import JointTrajectoryPlan, Tolerances
 
 STEP_S = 0.05
 """Simulated seconds advanced per check of a running trajectory."""
@@ -33,8 +33,10 @@ class SimulationArm:
         return self.sim.world.joint_positions()
 
     def follow(self, segment: Segment) -> tuple[bool, str]:
-        execution = self.sim.start_trajectory(
-            JointTrajectoryPlan(segment.times[1:], segment.positions[1:]))
+        path = (None if segment.path_tolerance is None
+                else np.full(segment.positions.shape[1], segment.path_tolerance))
+        execution = self.sim.start_trajectory(JointTrajectoryPlan(
+            segment.times[1:], segment.positions[1:], Tolerances(path=path)))
         while execution.status is TrajectoryStatus.RUNNING:
             self.sim.advance_to(self.sim.sim_time + STEP_S)
         return execution.status is TrajectoryStatus.SUCCEEDED, execution.message

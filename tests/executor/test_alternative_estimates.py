@@ -32,7 +32,7 @@ class FreeOnlyAt:
         if abs(estimate.objects[0].position[0] - self.x) > 1e-9:
             raise MotionError(Failure.NO_MOTION_PLAN, "the held drill collides (injected)")
         segment = Segment(np.zeros((2, 6)), np.array([0.0, 1.0]))
-        return ExecutionPlan(action, segment, segment, suction_on=False)
+        return ExecutionPlan(action, segment, segment, segment, suction_on=False)
 
 
 class Arm:
