@@ -70,11 +70,13 @@ class MotionTiming:
     the planner's simulation of a PICK goes (FetchDomain.guard_depth)."""
     min_segment_s: float = 0.2
     guard_tolerance: float = 0.02
-    """Path tolerance (rad) of the final descent and the probes below it: the arm stops
-    as soon as something blocks it. Unguarded, a blind PICK's descent that met a tool
-    above the planned contact pushed on it until the trajectory's end plus the 1 s
+    """Path tolerance (rad) of a PICK's final descent and the probes below it: the arm
+    stops as soon as something blocks it. Unguarded, a blind PICK's descent that met a
+    tool above the planned contact pushed on it until the trajectory's end plus the 1 s
     settle, and tipped it off the shelf's open back (validation seed 115, test seed 19
-    of round 6). Free descents lag the trajectory by under 0.005 rad."""
+    of round 6). Free descents of the empty cup lag the trajectory by under 0.005 rad; a
+    PLACE's descent is not guarded: with a hammer on the cup the arm lagged 0.0225 rad
+    at its start (validation seed 121), and a PLACE blocked low is released there."""
 
 
 @dataclass(frozen=True)
@@ -207,9 +209,10 @@ class MotionPlanner:
         if np.max(np.abs(path[0] - estimate.joints)) > 1e-6:
             path = np.vstack([estimate.joints, path])
         transfer = timed(path, timing.max_joint_speed, timing.min_segment_s)
-        descent = dataclasses.replace(
-            timed(np.stack([path[-1], realised.joint_goal]), timing.contact_speed,
-                  timing.min_segment_s), path_tolerance=timing.guard_tolerance)
+        descent = timed(np.stack([path[-1], realised.joint_goal]), timing.contact_speed,
+                        timing.min_segment_s)
+        if realised.kind == PICK:  # a held object's weight makes the arm lag more
+            descent = dataclasses.replace(descent, path_tolerance=timing.guard_tolerance)
         lift_speed = timing.contact_speed if realised.kind == PICK else timing.release_lift_speed
         lift = timed(np.stack([realised.joint_goal, path[-1]]), lift_speed, timing.min_segment_s)
         return ExecutionPlan(realised, transfer, descent, lift, suction_on=realised.kind == PICK)
