@@ -237,31 +237,27 @@ class MotionPlanner:
         return Segment(path, np.concatenate([first.times, first.times[-1] + rest.times[1:]]))
 
     def lowered(self, joints: np.ndarray, depth: float, picked: int) -> Segment | None:
-        """A slow straight move of the cup `depth` metres further down from joints, for a
-        guarded descent when the estimated top face was higher than the real one; None
+        """A slow, guarded straight move of the cup `depth` metres further down from
+        joints, for a guarded descent when the estimated top face was higher than the
+        real one; None as _vertical."""
+        tip = self.domain.world.tool_pose(joints)[0]
+        move = self._vertical(joints, float(tip[2]) - depth, picked)
+        return None if move is None else dataclasses.replace(
+            move, path_tolerance=self.timing.guard_tolerance)
+
+    def raised(self, joints: np.ndarray, height: float, picked: int) -> Segment | None:
+        """A slow straight move of the cup up to `height` (m, tip z) from joints; None when
+        the cup is already that high, or as _vertical."""
+        if self.domain.world.tool_pose(joints)[0][2] >= height:
+            return None
+        return self._vertical(joints, height, picked)
+
+    def _vertical(self, joints: np.ndarray, height: float, picked: int) -> Segment | None:
+        """The cup straight up or down to tip height `height` at the contact speed; None
         when it has no IK or the arm would hit anything but the picked object in the
         scene estimate (the world shows it since plan())."""
         world = self.domain.world
         tip, orientation = world.tool_pose(joints)
-        target = world.inverse_kinematics(tip - np.array([0.0, 0.0, depth]), orientation,
-                                          seed=joints)
-        if target is None:
-            return None
-        path = np.stack([joints, target])
-        if self.domain.path_collides(path, (picked,)):
-            return None
-        return dataclasses.replace(timed(path, self.timing.contact_speed,
-                                         self.timing.min_segment_s),
-                                   path_tolerance=self.timing.guard_tolerance)
-
-    def raised(self, joints: np.ndarray, height: float, picked: int) -> Segment | None:
-        """A slow straight move of the cup up to `height` (m, tip z) from joints; None when
-        the cup is already that high, it has no IK, or the arm would hit anything but the
-        picked object in the scene estimate (the world shows it since plan())."""
-        world = self.domain.world
-        tip, orientation = world.tool_pose(joints)
-        if tip[2] >= height:
-            return None
         target = world.inverse_kinematics(np.array([tip[0], tip[1], height]), orientation,
                                           seed=joints)
         if target is None:
