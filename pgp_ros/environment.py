@@ -63,11 +63,21 @@ class DomainLease:
         self.release()
 
 
+_LEASED_HERE: list[int] = []
+"""Domain ids this process has leased, oldest first: tried last. The order of the others
+is seeded by the pid, so without this every lease of one process (one pytest run) got the
+same first free id, the one its previous test had just given back, and a participant of
+that test still being torn down reached the next: a stray /race/_action/status of the
+action-client test in the bag-replay test's recording."""
+
+
 def lease_domain_id(seed: int | None = None) -> DomainLease:
-    """Lock a free domain id, trying them in a random order."""
+    """Lock a free domain id, trying them in a random order, the ones this process leased
+    before last (the least recently leased first)."""
     _LOCK_DIR.mkdir(parents=True, exist_ok=True)
     candidates = list(_DOMAIN_RANGE)
     random.Random(seed if seed is not None else os.getpid()).shuffle(candidates)
+    candidates.sort(key=lambda d: _LEASED_HERE.index(d) + 1 if d in _LEASED_HERE else 0)
     for domain_id in candidates:
         handle = open(_LOCK_DIR / f"{domain_id}.lock", "w")  # noqa: SIM115 - held by the lease
         try:
@@ -75,5 +85,8 @@ def lease_domain_id(seed: int | None = None) -> DomainLease:
         except BlockingIOError:
             handle.close()
             continue
+        if domain_id in _LEASED_HERE:
+            _LEASED_HERE.remove(domain_id)
+        _LEASED_HERE.append(domain_id)
         return DomainLease(domain_id, handle)
     raise RuntimeError("no free ROS_DOMAIN_ID in 1..101")
