@@ -61,7 +61,6 @@ class HeldPoseFit:
     """Chamfer distance of the state with this held pose ..."""
     own_distance: float
     """... and of the state as it was."""
-    candidates: int
 
 
 def _yaws(class_index: int, steps: int) -> np.ndarray:
@@ -141,14 +140,12 @@ def fit_held_pose(domain: FetchDomain, state: FetchState, class_indices: Sequenc
     domain.show(state)
     own = distance_of_shown()
     best: tuple[float, ObjectPose, int] | None = None
-    count = 0
 
     def score(hanger: _Hanger, poses: list[ObjectPose], k: int) -> None:
-        nonlocal best, count
+        nonlocal best
         for pose in poses:
             hanger.show(pose)
             distance = distance_of_shown()
-            count += 1
             if best is None or distance < best[0]:
                 best = (distance, pose, k)
 
@@ -165,7 +162,7 @@ def fit_held_pose(domain: FetchDomain, state: FetchState, class_indices: Sequenc
     for _ in range(config.refine_rounds):
         score(hanger, hanger.hanging(_local_poses(best[1], yaw_step, shift)), k)
         yaw_step, shift = yaw_step / 2, shift / 2
-    return HeldPoseFit(best[1], best[0], own, count)
+    return HeldPoseFit(best[1], best[0], own)
 
 
 def target_seen_hanging(observed: np.ndarray, tip: np.ndarray,

@@ -23,7 +23,9 @@ with another number of objects than the kept ones (perception counts differently
 only a full reinvigoration, which keeps fresh particles alone. After a PICK that found
 nothing, fresh particles must agree with the miss (the same PICK re-simulated in them finds
 nothing either): twice as many are drawn and the disagreeing ones dropped (when none
-agrees, the drawn ones are used as they are rather than none).
+agrees, the drawn ones are used as they are rather than none). held_as_observed fits the
+class and pose of a held target to the camera's view of it hanging (pgp_belief.held_pose),
+which the tracker calls after a grasp with the particles at the arm's real joints.
 """
 
 from __future__ import annotations
