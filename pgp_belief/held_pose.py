@@ -48,9 +48,11 @@ class HeldPoseConfig:
     below the particle's own."""
     min_points: int = 4
     """Target points of the observed cloud that must lie under the cup (within
-    view_radius in xy, view_depth below it) for the view to tell the pose: a tool lifted
-    behind the boxes is hidden, and then the best fit is merely a pose that hides it."""
+    view_radius in xy, from view_above above the tip to view_depth below it) for the view
+    to tell the pose: a tool lifted behind the boxes is hidden, and then the best fit is
+    merely a pose that hides it."""
     view_radius: float = 0.12
+    view_above: float = 0.01
     view_depth: float = 0.2
 
 
@@ -171,7 +173,8 @@ def target_seen_hanging(observed: np.ndarray, tip: np.ndarray,
     the cup at tip (see HeldPoseConfig.min_points)."""
     target = observed[observed[:, 3] > 0]
     near = ((np.linalg.norm(target[:, :2] - tip[:2], axis=1) <= config.view_radius)
-            & (target[:, 2] <= tip[2] + 0.01) & (target[:, 2] >= tip[2] - config.view_depth))
+            & (target[:, 2] <= tip[2] + config.view_above)
+            & (target[:, 2] >= tip[2] - config.view_depth))
     return int(near.sum()) >= config.min_points
 
 
