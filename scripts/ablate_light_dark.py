@@ -20,12 +20,15 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from pgp_planner.domains.light_dark import LightDarkConfig
 from pgp_planner.evaluation_backends import run_jobs
 from pgp_planner.learning.calibration import fit_reward_map
 from pgp_planner.learning.episodes import RANDOM, UNGUIDED, load_networks
 from pgp_planner.learning.experiment import Job, run_task, summarise_rows, tasks_for, write_csv
 from pgp_planner.learning.prefixes import PrefixTable
 from pgp_planner.stats import mcnemar_exact
+
+HORIZON = LightDarkConfig().horizon
 
 
 def variants(pgp: str, igp: str, trees: int, reward_map: tuple[float, float],
@@ -48,6 +51,13 @@ def variants(pgp: str, igp: str, trees: int, reward_map: tuple[float, float],
         "pgp_reward_map_random_policy": Job("pgp", trees, 0, pgp, "reward_map_random_policy",
                                             policy_dir=RANDOM, exploration=50.0,
                                             value_scale=scale, value_offset=offset),
+        "pgp_horizon": Job("pgp", trees, 0, pgp, "horizon", failure_horizon=HORIZON),
+        "pgp_prior25": Job("pgp", trees, 0, pgp, "prior25", prior_fraction=0.25),
+        "pgp_prior50": Job("pgp", trees, 0, pgp, "prior50", prior_fraction=0.5),
+        "pgp_horizon_prior25": Job("pgp", trees, 0, pgp, "horizon_prior25",
+                                   failure_horizon=HORIZON, prior_fraction=0.25),
+        "igp_prior25": Job("igp", trees, 0, igp, "prior25", prior_fraction=0.25),
+        "igp_prior50": Job("igp", trees, 0, igp, "prior50", prior_fraction=0.5),
     }
     return [table[name] for name in chosen]
 

@@ -58,15 +58,28 @@ def with_output(value: ValueNetwork, scale: float | None,
     return copy.eval()
 
 
+def with_failure_horizon(value: ValueNetwork, horizon: int) -> ValueNetwork:
+    """A copy of value whose success link reads failures as -(horizon - steps)."""
+    if value.config.success_link is None:
+        raise ValueError("a failure horizon needs a value with a success link")
+    copy = ValueNetwork(value.config)
+    copy.load_state_dict(value.state_dict())
+    copy.config = replace(value.config, failure_horizon=horizon)
+    return copy.eval()
+
+
 def run_guided_episode(seed: int, options: POMCPOWOptions,
-                       networks: tuple[ValueNetwork, PolicyNetwork | None] | None) -> Episode:
+                       networks: tuple[ValueNetwork, PolicyNetwork | None] | None,
+                       prior_fraction: float = 0.0) -> Episode:
     """One episode on the same problem as run_light_dark_episode(seed); networks None
-    plans unguided (random proposals, rollouts); a None policy proposes at random."""
+    plans unguided (random proposals, rollouts); a None policy proposes at random;
+    prior_fraction of the policy's proposals come from the random proposal instead."""
     setup = sample_light_dark(np.random.default_rng([seed, 0]))
     domain = setup.domain
     if networks is None:
         planner = POMCPOW(domain, options)
     else:
-        guide = NetworkGuide(*networks, random_proposal=RandomProposal(domain))
+        guide = NetworkGuide(*networks, random_proposal=RandomProposal(domain),
+                             prior_fraction=prior_fraction)
         planner = POMCPOW(domain, options, proposal=guide, evaluator=guide)
     return run_episode(setup, planner, LightDarkFilter(domain), seed)

@@ -19,6 +19,7 @@ from pgp_planner.learning.episodes import (
     load_networks,
     method_options,
     run_guided_episode,
+    with_failure_horizon,
     with_output,
 )
 from pgp_planner.stats import Interval, mean_interval, wilson_interval
@@ -41,6 +42,11 @@ class Job:
     value_scale: float | None = None
     """Leaf value = value_scale * raw score + value_offset, instead of the checkpoint's."""
     value_offset: float | None = None
+    failure_horizon: int | None = None
+    """Read failures' return-to-go as -(horizon - steps) under the success link
+    (ValueConfig.failure_horizon) instead of the checkpoint's reading."""
+    prior_fraction: float | None = None
+    """Share of proposals drawn from the random sampler instead of the policy."""
 
 
 @dataclass(frozen=True)
@@ -68,13 +74,16 @@ def run_task(task: Task) -> dict[str, object]:
             policy = None if job.policy_dir == RANDOM else _networks(job.policy_dir)[1]
         if job.value_scale is not None or job.value_offset is not None:
             value = with_output(value, job.value_scale, job.value_offset)
+        if job.failure_horizon is not None:
+            value = with_failure_horizon(value, job.failure_horizon)
         networks = (value, policy)
     # waves only batch network calls; unguided rollouts run one by one (exact POMCPOW)
     wave = 1 if job.model_dir is None else task.wave_size
     options = method_options(job.method, task.simulations, wave)
     if job.exploration is not None:
         options = replace(options, exploration=job.exploration)
-    episode = run_guided_episode(task.episode_seed, options, networks)
+    episode = run_guided_episode(task.episode_seed, options, networks,
+                                 job.prior_fraction or 0.0)
     return {**asdict(job), "episode_seed": task.episode_seed,
             "simulations": task.simulations, "wave_size": wave,
             "success": int(episode.success), "steps": episode.steps,
@@ -120,7 +129,7 @@ def task_key(row: dict[str, object] | Task) -> tuple[str, ...]:
         wave = 1 if row.job.model_dir is None else row.wave_size
         row = {**asdict(row.job), "episode_seed": row.episode_seed,
                "simulations": row.simulations, "wave_size": wave}
-    return tuple("" if row[f] is None else str(row[f]) for f in _KEY_FIELDS)
+    return tuple("" if row.get(f) is None else str(row[f]) for f in _KEY_FIELDS)
 
 
 class EpisodeLog:
@@ -141,7 +150,11 @@ class EpisodeLog:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         new = not self.path.exists() or self.path.stat().st_size == 0
         if not new and self.rows and list(row) != list(self.rows[0]):
-            raise ValueError(f"{self.path}: its columns differ from this run's rows")
+            if not set(self.rows[0]) < set(row):
+                raise ValueError(f"{self.path}: its columns differ from this run's rows")
+            # a log written before Job gained fields: its rows get them empty
+            self.rows = [{k: r.get(k, "") for k in row} for r in self.rows]
+            write_csv(self.path, self.rows)
         with self.path.open("a", newline="") as file:
             writer = csv.DictWriter(file, fieldnames=list(row))
             if new:

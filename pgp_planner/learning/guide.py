@@ -99,7 +99,8 @@ class NetworkGuide:
         with torch.no_grad():
             scores = self.value(batch)
         self.forward_calls += 1
-        return self.value.config.in_search(scores.double().numpy())
+        return self.value.config.in_search(scores.double().numpy(),
+                                           np.array([len(h) for h in histories]))
 
     def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
                  rng: FastRng) -> LeafEvaluation:
@@ -118,7 +119,8 @@ class NetworkGuide:
                     _encode_nodes(self._policy_cache, tree, nodes)
                 self._decode(nodes, self._policy_cache.summaries(nodes, self._policy_index),
                              rng)
-            return LeafEvaluation(self.value.config.in_search(scores.double().numpy()))
+            steps = len(tree.root_history) + np.array([tree.b_depth[n] for n in nodes])
+            return LeafEvaluation(self.value.config.in_search(scores.double().numpy(), steps))
         histories = [tree.history(leaf.belief_node) for leaf in leaves]
         values = self.values(histories)
         if self.policy is not None:

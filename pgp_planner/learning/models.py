@@ -140,13 +140,25 @@ class ValueConfig:
     success_link: tuple[float, float] | None = None
     """(a, b): search reads offset + scale * sigmoid(a * score + b), a preference score
     read as the log-odds of success (calibration.fit_success_link); None: affine."""
+    failure_horizon: int | None = None
+    """With a success link: a failure's return-to-go is -(horizon - steps taken), not the
+    failures' mean, so a failing branch costs the same whatever its depth in the tree (as
+    the in-tree -1 rewards plus IGP's regressed value do); None: the mean (offset)."""
 
-    def in_search(self, scores: np.ndarray) -> np.ndarray:
-        """The values search adds to its in-tree rewards, from raw scores."""
-        if self.success_link is not None:
-            a, b = self.success_link
-            scores = 1.0 / (1.0 + np.exp(-(a * scores + b)))
-        return scores * self.output_scale + self.output_offset
+    def in_search(self, scores: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
+        """The values search adds to its in-tree rewards, from raw scores (steps: actions
+        in each history, read only with failure_horizon)."""
+        if self.success_link is None:
+            return scores * self.output_scale + self.output_offset
+        a, b = self.success_link
+        success = 1.0 / (1.0 + np.exp(-(a * scores + b)))
+        if self.failure_horizon is None:
+            return success * self.output_scale + self.output_offset
+        if steps is None:
+            raise ValueError("a horizon-aware success link needs each history's steps")
+        failure = -(self.failure_horizon - np.asarray(steps, dtype=np.float64))
+        success_return = self.output_scale + self.output_offset
+        return success * success_return + (1.0 - success) * failure
 
 
 class ValueNetwork(nn.Module):

@@ -3,6 +3,8 @@ called, a value that prefers a region changes the chosen action, the CVAE propos
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -126,3 +128,33 @@ def test_waves_leave_the_root_value_unchanged_in_expectation() -> None:
     diff = runs[8].mean() - runs[1].mean()
     se = np.sqrt(runs[8].var(ddof=1) / 60 + runs[1].var(ddof=1) / 60)
     assert abs(diff) < 2.6 * se + 1e-9
+
+
+def test_a_horizon_aware_value_reads_each_leafs_steps() -> None:
+    """Under ValueConfig.failure_horizon a failure is worth -(horizon - steps): the leaf
+    hook (tree depth plus the executed prefix) and values() of the whole histories give
+    the same values, and a deeper leaf of the same score is worth more when failure is
+    likely (its failure costs fewer remaining steps)."""
+    torch.manual_seed(0)
+    config = replace(tiny_value(), success_link=(1.0, -3.0), output_scale=110.0,
+                     output_offset=-10.0, failure_horizon=30)
+    guide = NetworkGuide(ValueNetwork(config).eval(), None)
+    prefix = HISTORY.extended([(0.5, 0.0)] * 4, [(0.5, 0.0)] * 4)
+    tree = SearchTree(prefix)
+    rng = np.random.default_rng(1)
+    nodes, histories, parent = [], [], 0
+    for _ in range(5):
+        a, o = tuple(rng.normal(size=2)), tuple(rng.normal(size=2))
+        parent = tree.add_belief(tree.add_action(parent, a), o)
+        nodes.append(parent)
+        histories.append(tree.history(parent))
+    leaves = [Leaf(n, int(tree.b_parent[n]), (0.0, 0.0), 3, False) for n in nodes]
+    hook = guide.evaluate(tree, leaves, None).values
+    np.testing.assert_allclose(hook, guide.values(histories), atol=1e-4)
+    scores = np.zeros(2)
+    early, late = config.in_search(scores, np.array([5, 25]))
+    p = 1.0 / (1.0 + np.exp(3.0))
+    assert early == pytest.approx(p * 100.0 - (1 - p) * 25.0)
+    assert late - early == pytest.approx((1 - p) * 20.0)
+    with pytest.raises(ValueError, match="steps"):
+        config.in_search(scores)

@@ -4,7 +4,7 @@ CLI with CSV and figures, value map, and the summary statistics."""
 from __future__ import annotations
 
 import csv
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
@@ -13,7 +13,13 @@ import torch
 from pgp_planner.cli import evaluate_guided, plot_value_map, train
 from pgp_planner.evaluation_backends import run_jobs
 from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
-from pgp_planner.learning.experiment import summarise_rows
+from pgp_planner.learning.experiment import (
+    EpisodeLog,
+    Job,
+    summarise_rows,
+    tasks_for,
+    write_csv,
+)
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.stats import wilson_interval
 from pgp_planner.tree_data.collect import collect_trees
@@ -120,3 +126,27 @@ def test_reused_uncalibrated_value_gets_the_success_link(trees: Path, tmp_path: 
     assert "reward_map" not in again_meta["training"]
     assert again.config.success_link == (fitted["a"], fitted["b"])
     assert torch.equal(again.state_dict()["head.weight"], value.state_dict()["head.weight"])
+
+
+def test_an_older_episode_log_gains_new_job_fields_and_resumes(tmp_path: Path) -> None:
+    """A log written before Job had a field keeps its rows (the field empty), still skips
+    their episodes, and takes rows of the current columns; unrelated columns are refused."""
+    old = Job("pgp", 10, 0, "models/pgp_10_s0")
+    row = run_row(old, 7)
+    path = tmp_path / "episodes.csv"
+    write_csv(path, [{k: v for k, v in row.items() if k != "prior_fraction"}])
+    log = EpisodeLog(path)
+    tasks = tasks_for([old], 2, 7, 100, 8)
+    assert log.pending(tasks) == tasks[1:]
+    log.append(run_row(old, 8))
+    again = EpisodeLog(path)
+    assert [r["prior_fraction"] for r in again.rows] == ["", ""]
+    assert again.pending(tasks) == []
+    with pytest.raises(ValueError, match="columns differ"):
+        again.append({"method": "pgp"})
+
+
+def run_row(job: Job, seed: int) -> dict[str, object]:
+    """The CSV row run_task would write for job's episode seed (outcome made up)."""
+    return {**asdict(job), "episode_seed": seed, "simulations": 100, "wave_size": 8,
+            "success": 1, "steps": 12, "planning_time_s": 0.04, "planning_calls": 12}
