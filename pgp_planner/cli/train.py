@@ -61,6 +61,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="random candidates beside the true action (preference policy)")
     parser.add_argument("--beta", type=float,
                         help="CVAE KL weight (default: the method's, 0.5 / 0.25)")
+    parser.add_argument("--policy-histories", choices=("all", "successful"), default="all",
+                        help="whose decisions train a preference policy")
     parser.add_argument("--reuse-value", action="store_true",
                         help="keep an existing <out>/value.pt and train only the policy")
     args = parser.parse_args(argv)
@@ -77,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
     policy = replace(policy, **shared, batch_size=args.policy_batch or policy.batch_size,
                      learning_rate=args.lr or policy.learning_rate,
                      temperature=args.temperature, candidates=args.candidates,
-                     beta=args.beta)
+                     beta=args.beta, policy_histories=args.policy_histories)
     sizes = {name: getattr(args, name) for name in ("width", "layers", "heads", "feedforward")
              if getattr(args, name) is not None}
     sizes["causal"] = not args.bidirectional

@@ -66,6 +66,9 @@ class TrainConfig:
     """Random candidate actions beside the true one (preference policy)."""
     beta: float | None = None
     """CVAE KL weight; None: the method's (hparams.SETTINGS)."""
+    policy_histories: str = "all"
+    """Whose decisions train a preference policy: "all" trajectories' or only the
+    "successful" ones' (as imitation does); their candidates are weighted alike."""
     rows_per_step: int = 64
     """Trajectories per value step when a causal vector encoder scores all their prefixes
     in one pass (learning/row_batches.py); batch_size is then the pairs (or regressed
@@ -293,11 +296,17 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
         raise ValueError(f"{method}'s policy needs the trained Q~ network")
     _seeded(config.seed)
     model = PolicyNetwork(model_config or PolicyConfig())
+    if config.policy_histories not in ("all", "successful"):
+        raise ValueError("policy_histories must be 'all' or 'successful'")
+    successful_only = imitation or config.policy_histories == "successful"
     train_rows, val_rows = table.split(config.held_out, config.seed)
-    train = table.decisions(train_rows, successful_only=imitation)
-    val = table.decisions(val_rows, successful_only=imitation)
+    if successful_only and not (table.success[train_rows].any()
+                                and table.success[val_rows].any()):
+        raise ValueError("no policy data (the policy reads successful trajectories only)")
+    train = table.decisions(train_rows, successful_only=successful_only)
+    val = table.decisions(val_rows, successful_only=successful_only)
     if not len(train) or not len(val):
-        raise ValueError("no policy data (imitation needs successful trajectories)")
+        raise ValueError("no policy data")
     eval_rng = np.random.default_rng([config.seed, 2])
     val_set = val.subset(eval_rng.integers(len(val), size=min(config.eval_size, len(val))))
     val_candidates = (None if imitation else
@@ -306,7 +315,7 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
     beta = settings.beta if config.beta is None else config.beta
 
     by_rows = _scores_rows(model, table)
-    policy_rows = train_rows[table.success[train_rows]] if imitation else train_rows
+    policy_rows = train_rows[table.success[train_rows]] if successful_only else train_rows
 
     def loss_of(samples: Samples, candidates: tuple[torch.Tensor, torch.Tensor] | None,
                 rng: np.random.Generator | None,

@@ -24,6 +24,7 @@ from tests.learning.helpers import (
     quick,
     sided_table,
     single_threaded,
+    table_from,
     tiny_policy,
     tiny_value,
 )
@@ -67,6 +68,27 @@ def test_preference_policy_trains_with_a_q_network() -> None:
     spread = policy.history[-1]
     assert spread["proposal_sd_min"] <= min(spread["proposal_sd_0"], spread["proposal_sd_1"])
     assert 0.0 < spread["proposal_norm"] <= 2.0 + 1e-6
+
+
+def test_a_preference_policy_can_learn_from_successful_histories_only() -> None:
+    """policy_histories="successful" keeps the weighted loss but reads only the decisions
+    of successful trajectories: it trains where successes exist, and a table without any
+    has no policy data for it (where "all" would still train)."""
+    table = sided_table()
+    q = train_value(table, "pgp", quick(20), tiny_value(), progress=False).model
+    config = replace(quick(40), policy_histories="successful")
+    policy = train_policy(table, "pgp", config, q_network=q, model_config=tiny_policy(),
+                          progress=False)
+    assert policy.history[-1]["loss"] < policy.history[0]["loss"]
+    failures = table_from([(np.zeros((3, 2)), np.zeros((2, 2)), False)] * 20)
+    train_policy(failures, "pgp", quick(2), q_network=q, model_config=tiny_policy(),
+                 progress=False)
+    with pytest.raises(ValueError, match="no policy data"):
+        train_policy(failures, "pgp", config, q_network=q, model_config=tiny_policy(),
+                     progress=False)
+    with pytest.raises(ValueError, match="policy_histories"):
+        train_policy(table, "pgp", replace(config, policy_histories="some"), q_network=q,
+                     model_config=tiny_policy(), progress=False)
 
 
 def test_training_records_whether_patience_or_the_step_budget_ended_it() -> None:
