@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ from pgp_planner.learning.episodes import (
 )
 
 NEAR_LIGHT = 1.0
-"""|x - 4| below which a state counts as at the light (observation sd <= 0.1 there)."""
+"""|x - light_x| below which a state counts as at the light (observation sd <= 0.1)."""
 
 
 @dataclass(frozen=True)
@@ -41,16 +42,23 @@ class Probe:
     seed: int
 
 
+@cache
+def _networks(model_dir: str):
+    """A worker's networks of model_dir, loaded once."""
+    return load_networks(Path(model_dir))
+
+
 def anatomy(probe: Probe) -> dict[str, float]:
     """Run one episode and measure its path (in a worker)."""
     import torch
     torch.set_num_threads(1)
-    networks = None if probe.model_dir is None else load_networks(Path(probe.model_dir))
+    networks = None if probe.model_dir is None else _networks(probe.model_dir)
     method = UNGUIDED if networks is None else "pgp"  # the guided methods share options
     options = method_options(method, probe.simulations, 1 if networks is None else 8)
     episode = run_guided_episode(probe.seed, options, networks)
-    goal = np.asarray(sample_light_dark(np.random.default_rng([probe.seed, 0])).domain.goal)
-    light = np.abs(episode.states[:, 0] - 4.0)
+    domain = sample_light_dark(np.random.default_rng([probe.seed, 0])).domain
+    goal = np.asarray(domain.goal)
+    light = np.abs(episode.states[:, 0] - domain.config.light_x)
     to_goal = np.linalg.norm(episode.states - goal, axis=1)
     last_belief = episode.beliefs[-1]
     return {"name": probe.name, "success": float(episode.success),

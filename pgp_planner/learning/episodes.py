@@ -49,22 +49,23 @@ def load_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:
 def with_output(value: ValueNetwork, scale: float | None,
                 offset: float | None) -> ValueNetwork:
     """A copy of value whose search values are scale * score + offset (None: keep)."""
-    copy = ValueNetwork(value.config)
-    copy.load_state_dict(value.state_dict())
-    copy.config = replace(value.config,
-                          output_scale=value.config.output_scale if scale is None else scale,
-                          output_offset=value.config.output_offset if offset is None
-                          else offset)
-    return copy.eval()
+    return _with_config(value, output_scale=value.config.output_scale if scale is None
+                        else scale,
+                        output_offset=value.config.output_offset if offset is None else offset)
 
 
 def with_failure_horizon(value: ValueNetwork, horizon: int) -> ValueNetwork:
     """A copy of value whose success link reads failures as -(horizon - steps)."""
     if value.config.success_link is None:
         raise ValueError("a failure horizon needs a value with a success link")
+    return _with_config(value, failure_horizon=horizon)
+
+
+def _with_config(value: ValueNetwork, **changes: object) -> ValueNetwork:
+    """A copy of value (same weights) whose config has changes."""
     copy = ValueNetwork(value.config)
     copy.load_state_dict(value.state_dict())
-    copy.config = replace(value.config, failure_horizon=horizon)
+    copy.config = replace(value.config, **changes)
     return copy.eval()
 
 

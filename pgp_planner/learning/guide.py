@@ -99,8 +99,9 @@ class NetworkGuide:
         with torch.no_grad():
             scores = self.value(batch)
         self.forward_calls += 1
-        return self.value.config.in_search(scores.double().numpy(),
-                                           np.array([len(h) for h in histories]))
+        steps = (None if self.value.config.failure_horizon is None else
+                 np.array([len(h) for h in histories]))
+        return self.value.config.in_search(scores.double().numpy(), steps)
 
     def evaluate(self, tree: SearchTree, leaves: Sequence[Leaf],
                  rng: FastRng) -> LeafEvaluation:
@@ -119,7 +120,8 @@ class NetworkGuide:
                     _encode_nodes(self._policy_cache, tree, nodes)
                 self._decode(nodes, self._policy_cache.summaries(nodes, self._policy_index),
                              rng)
-            steps = len(tree.root_history) + np.array([tree.b_depth[n] for n in nodes])
+            steps = (None if self.value.config.failure_horizon is None else
+                     len(tree.root_history) + np.array([tree.b_depth[n] for n in nodes]))
             return LeafEvaluation(self.value.config.in_search(scores.double().numpy(), steps))
         histories = [tree.history(leaf.belief_node) for leaf in leaves]
         values = self.values(histories)
