@@ -166,16 +166,14 @@ def load_held(world: World, state: FetchState) -> None:
         world.set_joint_positions(state.joints)
 
 
-def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
-                config: FetchConfig, index: int | None = None, transit: bool = True
-                ) -> FetchAction | None:
-    """A PICK (of object `index`, default any) passing every test, or None.
-
-    The object is drawn first, uniformly among those not held, then up to
-    config.pick_tries contacts on it; an object where none passes hands the draw on to
-    the others in random order. (Drawing the object anew for every contact made a tool,
-    whose top faces fill a few percent of its bounding box, almost never proposed beside
-    boxes whose whole top takes the cup.)"""
+def pick_contacts(world: World, state: FetchState, rng: FastRng, config: FetchConfig,
+                  index: int | None = None) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+    """(object, contact point, normal) where the cup fits a top face, in the PICK
+    sampler's order, before any IK or motion test: the object is drawn first, uniformly
+    among those not held (or `index`), then up to config.pick_tries contacts on it; an
+    object where none passes hands the draw on to the others in random order. (Drawing
+    the object anew for every contact made a tool, whose top faces fill a few percent of
+    its bounding box, almost never proposed beside boxes whose whole top takes the cup.)"""
     candidates = [i for i in range(len(state.objects)) if i != state.held]
     candidates = candidates if index is None else [index]
     for k in range(len(candidates) - 1, 0, -1):  # Fisher-Yates with the search's stream
@@ -192,13 +190,20 @@ def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: Fa
             xy = pose.position[:2] + np.array([c * local[0] - s * local[1],
                                                s * local[0] + c * local[1]])
             contact = contact_on_top(world, index, xy, top_z, config)
-            if contact is None:
-                continue
-            point, normal = contact
-            action = realise_pick(world, planner, state, index, point, normal, config,
-                                  _seed(rng), transit)
-            if action is not None:
-                return action
+            if contact is not None:
+                yield index, *contact
+
+
+def sample_pick(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
+                config: FetchConfig, index: int | None = None, transit: bool = True
+                ) -> FetchAction | None:
+    """A PICK (of object `index`, default any) passing every test, or None: the first of
+    pick_contacts with an IK, descent, lift and motion."""
+    for picked, point, normal in pick_contacts(world, state, rng, config, index):
+        action = realise_pick(world, planner, state, picked, point, normal, config,
+                              _seed(rng), transit)
+        if action is not None:
+            return action
     return None
 
 
@@ -256,11 +261,13 @@ def goal_edge_distance(xy: np.ndarray) -> float:
     return float(GOAL_SIZE / 2 - np.max(np.abs(np.asarray(xy)[:2] - np.asarray(GOAL_CENTER))))
 
 
-def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
-                 config: FetchConfig, goal_only: bool = False, transit: bool = True
-                 ) -> FetchAction | None:
-    """A PLACE of the held object passing every test, or None after config.place_tries;
-    goal_only: in the goal region whatever is held; transit: see _motion."""
+def place_releases(world: World, state: FetchState, rng: FastRng, config: FetchConfig,
+                   goal_only: bool = False
+                   ) -> Iterator[tuple[np.ndarray, float, tuple[np.ndarray, np.ndarray]]]:
+    """(centre, yaw change, release tip pose) of PLACEs whose released object would be
+    clear, in the PLACE sampler's order, before any IK or motion test: config.place_tries
+    draws, in the goal region (place_goal_probability, when the held object is the
+    particle's target; always with goal_only) or else in the cabinet."""
     held = state.objects[state.held]
     height = float(held.size[2])
     goal_probability = config.place_goal_probability if held.is_target else 0.0
@@ -277,8 +284,17 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
         dyaw = _uniform(rng, -1.0, 1.0) * config.place_yaw_range
         position = np.array([x, y, surface + height / 2 + config.place_drop])
         release = release_tip(world, state, position, dyaw, config)
-        if release is None:
-            continue
+        if release is not None:
+            yield position, dyaw, release
+
+
+def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: FastRng,
+                 config: FetchConfig, goal_only: bool = False, transit: bool = True
+                 ) -> FetchAction | None:
+    """A PLACE of the held object passing every test, or None: the first of
+    place_releases with an IK, descent, lift and motion (goal_only: in the goal region
+    whatever is held; transit: see _motion)."""
+    for position, dyaw, release in place_releases(world, state, rng, config, goal_only):
         action = _place_motion(world, planner, state, position, dyaw, release, config,
                                _seed(rng), transit)
         if action is not None:

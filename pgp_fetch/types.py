@@ -117,8 +117,18 @@ def describe(action: FetchAction) -> str:
 def action_token(action: FetchAction) -> np.ndarray:
     """The 8-D token of an action (see the module docstring)."""
     if action.kind == PICK:
-        return np.array([0.0, *action.contact_point, *action.contact_normal, 0.0])
-    return np.array([1.0, *action.place_position, 0.0, 0.0, 0.0, action.place_dyaw])
+        return pick_token(action.contact_point, action.contact_normal)
+    return place_token(action.place_position, action.place_dyaw)
+
+
+def pick_token(contact_point: np.ndarray, contact_normal: np.ndarray) -> np.ndarray:
+    """The token of a PICK at this contact (before its motion is planned)."""
+    return np.array([0.0, *contact_point, *contact_normal, 0.0])
+
+
+def place_token(position: np.ndarray, dyaw: float) -> np.ndarray:
+    """The token of a PLACE releasing the held object's centre at position."""
+    return np.array([1.0, *position, 0.0, 0.0, 0.0, dyaw])
 
 
 def observation_vector(observation: FetchObservation) -> np.ndarray:

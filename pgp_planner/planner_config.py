@@ -8,6 +8,12 @@ from dataclasses import dataclass, field
 from pgp_planner.plan_request import METHODS, ModelUnavailableError, UnknownMethodError
 from pgp_world.config import CameraConfig
 
+PROPOSAL_READINGS = ("literal", "projected", "candidates", "q_candidates")
+"""How a guided search proposes on the fetching domain: the policy's tokens as they are,
+its tokens moved onto realisable actions (fetch_guide.TokenProjection), or the best of
+the random sampler's feasible candidates (fetch_guide.CandidateChooser) by the policy's
+likelihood or by the value's Q~."""
+
 
 @dataclass(frozen=True)
 class PlannerConfig:
@@ -37,11 +43,12 @@ class PlannerConfig:
     """Share of a guided search's action proposals drawn from the domain's random sampler
     instead of the policy network (NetworkGuide.prior_fraction)."""
 
-    project_tokens: bool = False
-    """Guided searches: True moves policy tokens onto the nearest realisable PICK / PLACE
-    (fetch_guide.TokenProjection); False (the default: it fetched more often on the
-    validation scenes) takes them literally and falls back to the random sampler where
-    they miss."""
+    proposal_reading: str = "literal"
+    """Guided searches: how the policy proposes (PROPOSAL_READINGS): "literal" (its
+    tokens as they are, the random sampler where they miss; the default), "projected"
+    (moved onto the nearest realisable PICK / PLACE; it fetched less often on the
+    validation scenes), "candidates" (its likeliest of the sampler's feasible
+    candidates) or "q_candidates" (the candidate of highest Q~)."""
 
     rollout_mix: float = 0.0
     """Guided searches: share of a leaf's value taken from a rollout of the random policy
@@ -65,6 +72,8 @@ class PlannerConfig:
             raise ValueError("rollout_mix must be in [0, 1]")
         if self.check_every < 1 or self.max_simulations < 1 or self.workers < 1:
             raise ValueError("check_every, max_simulations and workers must be >= 1")
+        if self.proposal_reading not in PROPOSAL_READINGS:
+            raise ValueError(f"proposal_reading must be one of {PROPOSAL_READINGS}")
         if self.final_selection not in ("q", "visits"):
             raise ValueError("final_selection must be 'q' or 'visits'")
 

@@ -17,7 +17,6 @@ from typing import Any
 from pgp_fetch import FetchConfig, FetchDomain, describe
 from pgp_planner.learning.fetch_guide import (
     GoalPlaceFirst,
-    TokenProjection,
     fetch_guide,
     load_fetch_networks,
 )
@@ -87,7 +86,7 @@ class FetchPlanner:
                     f"cannot load the {method!r} networks from {folder}: {error}") from error
             self.guides[method] = fetch_guide(
                 self.domain, value, policy, self.config.prior_fraction,
-                TokenProjection(enabled=self.config.project_tokens))
+                self.config.proposal_reading)
         return self.guides[method]
 
     def guided_depth(self, guide: NetworkGuide, method: str, history_steps: int,

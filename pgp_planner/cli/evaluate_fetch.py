@@ -37,6 +37,7 @@ from pgp_planner.learning.fetch_eval import (
     summary_row,
 )
 from pgp_planner.learning.fetch_guide import load_fetch_networks
+from pgp_planner.planner_config import PROPOSAL_READINGS
 from pgp_planner.stats import mean_interval, wilson_interval
 
 
@@ -56,9 +57,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--goal-place-first", action=argparse.BooleanOptionalAction,
                         default=True, help="guided methods: a held target's first proposal "
                         "is a goal PLACE, as in the planner service (GoalPlaceFirst)")
-    parser.add_argument("--project-tokens", action=argparse.BooleanOptionalAction,
-                        default=False, help="guided methods: move policy tokens onto the "
-                        "nearest realisable action (fetch_guide.TokenProjection)")
+    parser.add_argument("--reading", choices=PROPOSAL_READINGS, default="literal",
+                        help="guided methods: how the policy proposes: its tokens as they "
+                        "are, moved onto the nearest realisable action, or its likeliest "
+                        "of the sampler's candidates (PROPOSAL_READINGS)")
     parser.add_argument("--workers", type=int, default=1,
                         help="worker processes (local) or CPUs of a local Ray instance")
     parser.add_argument("--backend", choices=BACKENDS, default="local")
@@ -72,7 +74,7 @@ def main(argv: list[str] | None = None) -> None:
                                     scenario=args.scenario, method=args.method)
     networks = None if args.method == "unguided" else load_fetch_networks(args.model)
     jobs = [FetchEvalJob(seed, options, args.scenario, args.particles, config, networks,
-                         args.goal_place_first, args.threads, args.project_tokens)
+                         args.goal_place_first, args.threads, args.reading)
             for seed in range(args.seed, args.seed + args.episodes)]
     rows = list(tqdm(run_jobs(run_fetch_eval_episode, jobs, args.backend, args.workers,
                               args.address), total=len(jobs), unit="episode"))
@@ -86,7 +88,7 @@ def main(argv: list[str] | None = None) -> None:
         "simulations": args.simulations, "particles": args.particles,
         "exploration": options.exploration,
         "goal_place_first": bool(args.goal_place_first and networks is not None),
-        "project_tokens": bool(args.project_tokens and networks is not None),
+        "reading": None if networks is None else args.reading,
         "backend": args.backend, "workers": args.workers,
         "success_rate": asdict(wilson_interval(len(successes), len(rows))),
         "steps_of_successes": (asdict(mean_interval([r["steps"] for r in successes]))

@@ -23,7 +23,7 @@ import numpy as np
 from pgp_fetch import FetchConfig, FetchDomain
 from pgp_planner.fetch_episode import run_fetch_episode
 from pgp_planner.learning.experiment import outcome_cells, read_csv, write_csv
-from pgp_planner.learning.fetch_guide import GoalPlaceFirst, TokenProjection, fetch_guide
+from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, proposal_rejections
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.pomcpow.errors import NoFeasibleActionError
@@ -51,8 +51,8 @@ class FetchEvalJob:
     """Guided: a held target's first proposal is a goal PLACE (GoalPlaceFirst)."""
     threads: int = 1
     """torch CPU threads in the worker."""
-    project_tokens: bool = False
-    """Guided: policy tokens moved onto realisable actions (fetch_guide.TokenProjection)."""
+    reading: str = "literal"
+    """Guided: how the policy proposes (PROPOSAL_READINGS)."""
 
 
 def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
@@ -64,8 +64,7 @@ def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
     guides: list[NetworkGuide] = []
 
     def guidance(domain: FetchDomain) -> dict[str, object]:
-        guides.append(fetch_guide(domain, *job.networks,
-                                  projection=TokenProjection(enabled=job.project_tokens)))
+        guides.append(fetch_guide(domain, *job.networks, reading=job.reading))
         proposal = GoalPlaceFirst(domain, guides[-1]) if job.goal_place_first else guides[-1]
         return {"proposal": proposal, "evaluator": guides[-1]}
 
@@ -91,7 +90,7 @@ def _guide_counts(guides: list[NetworkGuide]) -> dict[str, object]:
         return {}
     return {"policy_proposals": sum(g.proposed for g in guides),
             "fallbacks": sum(g.fallbacks for g in guides),
-            "rejections": dict(sum((g.realise.rejections for g in guides), Counter()))}
+            "rejections": dict(sum((proposal_rejections(g) for g in guides), Counter()))}
 
 
 def summary_row(result: dict[str, object]) -> dict[str, object]:

@@ -13,6 +13,12 @@ to the random sampler when taken literally, docs/fetch_learning.md):
 The domain's samplers then add IK and a motion plan for at most TokenProjection.motions
 candidates; when none has one the guide falls back to the random sampler (and counts
 it); the realiser counts why.
+
+Or the other way round (readings "candidates" and "q_candidates", CandidateChooser): the
+random sampler's own contact / release tests draw K candidates that the robot can use,
+the policy ranks them by its likelihood (or the value by Q~(h, a)), and the best with a
+motion is proposed; the networks and their losses are unchanged, only where they are
+read.
 """
 
 from __future__ import annotations
@@ -30,15 +36,18 @@ from pgp_fetch.sampling import (
     contact_on_top,
     goal_half_extent,
     in_place_regions,
+    pick_contacts,
+    place_releases,
     realise_pick,
     realise_place,
 )
-from pgp_fetch.types import FetchAction, FetchState, ObjectPose
+from pgp_fetch.types import FetchAction, FetchState, ObjectPose, pick_token, place_token
 from pgp_planner.learning.checkpoint import load_checkpoint
-from pgp_planner.learning.fetch_data import history_batch
-from pgp_planner.learning.guide import NetworkGuide
+from pgp_planner.learning.fetch_data import candidates_batch, history_batch
+from pgp_planner.learning.guide import NetworkGuide, Scorer
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
+from pgp_planner.planner_config import PROPOSAL_READINGS
 from pgp_planner.pomcpow.hooks import ActionProposal, RandomProposal
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.pomcpow.tree import SearchTree
@@ -179,6 +188,66 @@ class FetchTokenRealiser:
         return points
 
 
+@dataclass(frozen=True)
+class CandidateChoice:
+    """How many sampler candidates the policy chooses among."""
+
+    candidates: int = 8
+    """Candidates drawn per proposal, each by a fresh run of the sampler's contact /
+    release tests (pick_contacts, place_releases), so they follow the random sampler's
+    distribution before IK and motion."""
+    motions: int = 3
+    """Candidates whose IK and motion are tried, likeliest first, before falling back."""
+
+
+class CandidateChooser:
+    """NetworkGuide.choose on the fetching domain: the policy's likeliest of K feasible
+    sampler candidates. Every proposal is of the particle's kind (PICK with a free cup,
+    else PLACE) and passes the sampler's face / clearance tests, so a fallback means only
+    that no candidate had an IK and motion (or the tests found none). Choosing the best of
+    K under pi_theta samples the sampler's distribution tilted toward the policy."""
+
+    def __init__(self, domain: FetchDomain, choice: CandidateChoice | None = None) -> None:
+        self.domain = domain
+        self.choice = choice or CandidateChoice()
+        self.rejections: Counter[str] = Counter()
+        """Why a proposal fell back: no_candidate (the tests found none), no_motion."""
+
+    def __call__(self, score: Scorer, state: FetchState, rng: FastRng
+                 ) -> FetchAction | None:
+        d = self.domain
+        d.show(state)
+        pick = state.held < 0
+        drawn = [self._draw(state, rng, pick) for _ in range(self.choice.candidates)]
+        drawn = [c for c in drawn if c is not None]
+        if not drawn:
+            self.rejections["no_candidate"] += 1
+            return None
+        scores = score(np.stack([pick_token(*c[1:]) if pick else place_token(*c[:2])
+                                 for c in drawn]))
+        for k in np.argsort(-scores, kind="stable")[:self.choice.motions]:
+            seed = int(rng.random() * 2**31)
+            if pick:
+                index, point, normal = drawn[k]
+                action = realise_pick(d.world, d.planner, state, index, point, normal,
+                                      d.config, seed)
+            else:
+                position, dyaw = drawn[k][:2]
+                action = realise_place(d.world, d.planner, state, position, dyaw,
+                                       d.config, seed)
+            if action is not None:
+                return action
+        self.rejections["no_motion"] += 1
+        return None
+
+    def _draw(self, state: FetchState, rng: FastRng, pick: bool) -> tuple | None:
+        """One candidate by a fresh run of the sampler's tests (None: none passed)."""
+        d = self.domain
+        tests = (pick_contacts(d.world, state, rng, d.config) if pick
+                 else place_releases(d.world, state, rng, d.config))
+        return next(iter(tests), None)
+
+
 class GoalPlaceFirst:
     """An ActionProposal: the first action proposed at a belief node whose particle holds
     a target is a PLACE in the goal region (the domain's sampler); every other proposal is
@@ -216,12 +285,23 @@ def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:
 
 
 def fetch_guide(domain: FetchDomain, value: ValueNetwork, policy: PolicyNetwork | None,
-                prior_fraction: float = 0.0, projection: TokenProjection | None = None
-                ) -> NetworkGuide:
-    """V~ at new leaves and the CVAE as the proposal (mixed with the domain's random
-    sampler at prior_fraction), realised in domain's world (tokens projected as
-    projection says, default TokenProjection())."""
+                prior_fraction: float = 0.0, reading: str = "literal") -> NetworkGuide:
+    """V~ at new leaves and the policy as the proposal (mixed with the domain's random
+    sampler at prior_fraction), read as `reading` (one of PROPOSAL_READINGS) in domain's
+    world."""
+    if reading not in PROPOSAL_READINGS:
+        raise ValueError(f"reading must be one of {PROPOSAL_READINGS}, not {reading!r}")
+    chooser = CandidateChooser(domain) if reading.endswith("candidates") else None
+    realiser = (None if chooser is not None else
+                FetchTokenRealiser(domain, TokenProjection(enabled=reading == "projected")))
     return NetworkGuide(value, policy, random_proposal=RandomProposal(domain),
-                        batcher=history_batch,
-                        realise=FetchTokenRealiser(domain, projection),
-                        prior_fraction=prior_fraction)
+                        batcher=history_batch, realise=realiser,
+                        prior_fraction=prior_fraction, choose=chooser,
+                        choose_by="value" if reading == "q_candidates" else "policy",
+                        candidate_batcher=candidates_batch)
+
+
+def proposal_rejections(guide: NetworkGuide) -> Counter[str]:
+    """Why the guide's proposals fell back (its realiser's or chooser's counts)."""
+    reader = guide.choose if guide.choose is not None else guide.realise
+    return Counter(getattr(reader, "rejections", {}))

@@ -19,7 +19,11 @@ The domain enters through two callables: `batcher` turns histories into a TokenB
 (light-dark vectors by default, fetching images via fetch_data.history_batch) and
 `realise` turns a proposed token into the domain's action for the simulation's particle
 (default: the token itself); when it returns None (infeasible), the random proposal
-answers instead and the miss is counted.
+answers instead and the miss is counted. A domain whose tokens rarely realise can give
+`choose` instead: it draws feasible candidates itself and takes the one the networks rate
+best, the policy's likeliest (pi_theta as a scorer, cvae_log_likelihood) or the value's
+highest Q~(h, a) (choose_by="value"), so the networks decide among actions the robot can
+run (fetch_guide.CandidateChooser).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ import numpy as np
 import torch
 
 from pgp_planner.learning.incremental import Extension, PrefixCache, same_shape
+from pgp_planner.learning.losses import cvae_log_likelihood
 from pgp_planner.learning.models import HistoryEncoder, PolicyNetwork, ValueNetwork
 from pgp_planner.learning.tokens import TokenBatch, collate, interleave
 from pgp_planner.pomcpow.domain import Action, History, State
@@ -50,6 +55,11 @@ def vector_batch(histories: Sequence[History]) -> TokenBatch:
 
 
 Realise = Callable[[np.ndarray, State, FastRng], Action | None]
+Scorer = Callable[[np.ndarray], np.ndarray]
+"""(K, action_dim) candidate tokens -> (K,) log-likelihood scores under pi_theta(. | h)."""
+Choose = Callable[[Scorer, State, FastRng], Action | None]
+"""(scorer of the node's history, particle, stream) -> the chosen feasible action, None
+when no candidate is feasible."""
 
 class NetworkGuide:
     """V~ scores new leaves in batches; pi_theta proposes actions (None: random)."""
@@ -60,11 +70,18 @@ class NetworkGuide:
                  random_proposal: ActionProposal | None = None,
                  proposals_per_block: int = 4,
                  batcher: Callable[[Sequence[History]], TokenBatch] = vector_batch,
-                 realise: Realise | None = None, prior_fraction: float = 0.0) -> None:
+                 realise: Realise | None = None, prior_fraction: float = 0.0,
+                 choose: Choose | None = None, choose_by: str = "policy",
+                 candidate_batcher: Callable[[History, np.ndarray], TokenBatch] | None = None
+                 ) -> None:
         if not 0.0 <= prior_fraction <= 1.0:
             raise ValueError("prior_fraction must be in [0, 1]")
         if prior_fraction > 0.0 and random_proposal is None:
             raise ValueError("prior_fraction > 0 needs a random_proposal")
+        if choose_by not in ("policy", "value"):
+            raise ValueError("choose_by must be 'policy' or 'value'")
+        if choose is not None and choose_by == "value" and candidate_batcher is None:
+            raise ValueError("choosing by the value needs a candidate_batcher")
         self.value = value.eval()
         self.policy = None if policy is None else policy.eval()
         self.random_proposal = random_proposal
@@ -72,6 +89,13 @@ class NetworkGuide:
         and when realise rejects a proposed token."""
         self.batcher = batcher
         self.realise = realise
+        self.choose = choose
+        """When set (with a policy), proposals are the policy's choice among choose's
+        candidates instead of decoded tokens; realise is then unused."""
+        self.choose_by = choose_by
+        """Rank choose's candidates by "policy" (log pi_theta(a | h)) or "value" (Q~(h, a),
+        one value pass over (h, a) for every candidate, from candidate_batcher)."""
+        self.candidate_batcher = candidate_batcher
         self.proposed = 0
         """Tokens drawn from the policy so far ..."""
         self.fallbacks = 0
@@ -140,6 +164,8 @@ class NetworkGuide:
             self.prior_proposals += 1
             return self.random_proposal.propose(tree, belief_node, state, rng)
         self._use(tree)
+        if self.choose is not None:
+            return self._chosen(tree, belief_node, state, rng)
         pending = self._pending.setdefault(belief_node, [])
         if not pending:
             self._decode(*self._conditions_for(tree, belief_node), rng)
@@ -152,6 +178,38 @@ class NetworkGuide:
             self.fallbacks += 1
             return self.random_proposal.propose(tree, belief_node, state, rng)
         return action
+
+    def _chosen(self, tree: SearchTree, belief_node: int, state, rng: FastRng):
+        """The networks' favourite of choose's candidates (the random proposal when there
+        is none)."""
+        self.proposed += 1
+        action = self.choose(self._scorer(tree, belief_node), state, rng)
+        if action is None:
+            self.fallbacks += 1
+            return self.random_proposal.propose(tree, belief_node, state, rng)
+        return action
+
+    def _scorer(self, tree: SearchTree, belief_node: int) -> Scorer:
+        """Candidate tokens -> scores at belief_node: log pi_theta(a | h) or Q~(h, a)."""
+        if self.choose_by == "value":
+            history = tree.history(belief_node)
+
+            def q_values(tokens: np.ndarray) -> np.ndarray:
+                batch = self.candidate_batcher(history, np.asarray(tokens, dtype=np.float32))
+                with torch.no_grad():
+                    return self.value(batch).numpy()
+
+            return q_values
+        nodes, conditions = self._conditions_for(tree, belief_node)
+        condition = conditions[nodes.index(belief_node)]
+
+        def likelihoods(tokens: np.ndarray) -> np.ndarray:
+            actions = torch.as_tensor(np.asarray(tokens, dtype=np.float32))
+            with torch.no_grad():
+                return cvae_log_likelihood(self.policy, actions,
+                                           condition.expand(len(actions), -1)).numpy()
+
+        return likelihoods
 
     def _conditions_for(self, tree: SearchTree,
                         belief_node: int) -> tuple[list[int], torch.Tensor]:

@@ -38,6 +38,18 @@ def cvae_elbo(policy: PolicyNetwork, actions: torch.Tensor, condition: torch.Ten
     return (reconstruction + beta * kl).mean()
 
 
+def cvae_log_likelihood(policy: PolicyNetwork, actions: torch.Tensor,
+                        condition: torch.Tensor) -> torch.Tensor:
+    """Per-action ELBO of log pi(a | c) up to a constant, for ranking candidate actions:
+    -(||decode(z, c) - a||^2 / 2 + KL(q(z | a, c) || N(0, I))) at z = the posterior mean
+    (a unit-variance Gaussian decoder, so the bound does not depend on the KL weight beta
+    the policy was trained with, and no noise reorders close candidates)."""
+    mean, log_var = policy.encode(actions, condition)
+    reconstruction = (policy.decode(mean, condition) - actions).pow(2).sum(-1)
+    kl = 0.5 * (mean.pow(2) + log_var.exp() - 1.0 - log_var).sum(-1)
+    return -(0.5 * reconstruction + kl)
+
+
 def candidate_weights(q_values: torch.Tensor, temperature: float) -> torch.Tensor:
     """softmax(Q~ / tau) over the candidates of each history (last dimension)."""
     return torch.softmax(q_values / temperature, dim=-1)

@@ -305,3 +305,111 @@ def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchD
     action = realiser(goal, held, FastRng(0))
     assert action is not None and action.kind == "PLACE"
     np.testing.assert_allclose(action.place_position[:2], GOAL_CENTER)
+
+
+def test_candidate_chooser_proposes_the_scorers_favourite_of_feasible_candidates(
+        domain: FetchDomain) -> None:
+    """Reading "candidates": every proposal is of the particle's kind and feasible; the
+    chooser takes the candidate the scorer rates highest (here: contacts on one object,
+    then PLACEs nearest the goal) among the sampler's candidates, and falls back (None,
+    counted) only when no candidate has a motion."""
+    from pgp_fetch.scene import state_from_world
+    from pgp_planner.learning.fetch_guide import CandidateChoice, CandidateChooser
+    from pgp_planner.pomcpow.rng import FastRng
+    from pgp_world import World
+    from pgp_world.fixtures import GOAL_CENTER
+
+    world = World()
+    world.reset("known_classes", SCENE_SEED)
+    start = state_from_world(world)
+    world.close()
+    favourite = start.objects[2].position[:2]
+    scored: list[np.ndarray] = []
+
+    def near_favourite(tokens: np.ndarray) -> np.ndarray:
+        scored.append(tokens)
+        return -np.linalg.norm(tokens[:, 1:3] - favourite, axis=1)
+
+    chooser = CandidateChooser(domain, CandidateChoice(candidates=12))
+    picks = [chooser(near_favourite, start, FastRng(seed)) for seed in range(4)]
+    for action, tokens in zip(picks, scored, strict=True):
+        assert action is not None and action.kind == PICK and action.feasible
+        assert len(tokens) == 12 and np.all(tokens[:, 0] == 0.0)
+        best = tokens[np.argmax(-np.linalg.norm(tokens[:, 1:3] - favourite, axis=1))]
+        np.testing.assert_allclose(action.contact_point, best[1:4])
+    assert {a.object_index for a in picks} == {2}
+    held, _, _, _ = domain.step(start, picks[0], FastRng(0))
+    scored.clear()
+    goal = np.asarray(GOAL_CENTER)
+    place = chooser(lambda t: scored.append(t) or -np.linalg.norm(t[:, 1:3] - goal, axis=1),
+                    held, FastRng(5))
+    assert place is not None and place.kind == "PLACE" and place.feasible
+    assert np.all(scored[0][:, 0] == 1.0)
+    nearest = scored[0][np.argmin(np.linalg.norm(scored[0][:, 1:3] - goal, axis=1))]
+    np.testing.assert_allclose(place.place_position, nearest[1:4])
+    assert chooser.rejections == {}
+
+
+def test_cvae_log_likelihood_prefers_the_actions_it_was_trained_on() -> None:
+    """The chooser's ranking: a CVAE fitted to actions near one point rates a candidate
+    there above candidates far from it, for each of two conditions."""
+    from pgp_planner.learning.losses import cvae_elbo, cvae_log_likelihood
+    from pgp_planner.learning.models import PolicyConfig
+
+    torch.manual_seed(0)
+    policy = PolicyNetwork(PolicyConfig(encoder=replace(TINY, dropout=0.0), latent=4,
+                                        hidden=32, max_action=None))
+    conditions = torch.randn(2, TINY.width)
+    targets = torch.tensor([[0.0, 0.5, 0.1, 0.6, 0.0, 0.0, 1.0, 0.0],
+                            [1.0, 0.1, -0.2, 0.7, 0.0, 0.0, 0.0, 0.3]])
+    optimiser = torch.optim.Adam(policy.parameters(), lr=3e-3)
+    for _ in range(300):
+        actions = targets + 0.01 * torch.randn(2, 8)
+        loss = cvae_elbo(policy, actions, conditions, 0.5)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    policy.eval()
+    with torch.no_grad():
+        for c, target in zip(conditions, targets, strict=True):
+            candidates = torch.stack([target + 0.3, target, target - 0.3, targets.mean(0)])
+            scores = cvae_log_likelihood(policy, candidates, c.expand(4, -1))
+            assert int(scores.argmax()) == 1
+
+
+def test_a_candidates_guide_counts_proposals_and_falls_back_without_a_candidate(
+        domain: FetchDomain, networks: tuple[ValueNetwork, PolicyNetwork]) -> None:
+    """fetch_guide(reading="candidates" or "q_candidates") plans with the networks' choices
+    (no fallback on a scene with feasible PICKs); a chooser without candidates hands over
+    to the random sampler and counts it."""
+    from pgp_fetch.belief import initial_belief
+    from pgp_fetch.scene import state_from_world
+    from pgp_planner.learning.fetch_guide import (
+        CandidateChoice,
+        CandidateChooser,
+        proposal_rejections,
+    )
+    from pgp_world import World
+
+    world = World()
+    world.reset("known_classes", SCENE_SEED)
+    start = state_from_world(world)
+    world.close()
+    belief = initial_belief("known_classes", start.objects[1:], 4, np.random.default_rng(0),
+                            joints=start.joints, domain=domain)
+    _, o0 = domain.observe(start)
+    for reading in ("q_candidates", "candidates"):
+        guide = fetch_guide(domain, *networks, reading=reading)
+        result = POMCPOW(domain, CONFIG.search_options(num_simulations=6, seed=1),
+                         proposal=guide, evaluator=guide).search(belief, History([o0], []))
+        assert result.action.feasible and guide.proposed >= 1
+        assert guide.fallbacks == 0 and proposal_rejections(guide) == {}
+    guide.choose = CandidateChooser(domain, CandidateChoice(candidates=0))
+    before = guide.proposed
+    result = POMCPOW(domain, CONFIG.search_options(num_simulations=3, seed=2),
+                     proposal=guide, evaluator=guide).search(belief, History([o0], []))
+    assert result.action.feasible  # the random sampler's
+    assert guide.fallbacks >= 1 and guide.fallbacks == guide.proposed - before
+    assert proposal_rejections(guide) == {"no_candidate": guide.fallbacks}
+    with pytest.raises(ValueError, match="reading"):
+        fetch_guide(domain, *networks, reading="decoded")
