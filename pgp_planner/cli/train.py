@@ -63,6 +63,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="CVAE KL weight (default: the method's, 0.5 / 0.25)")
     parser.add_argument("--policy-histories", choices=("all", "successful"), default="all",
                         help="whose decisions train a preference policy")
+    parser.add_argument("--policy-candidates", choices=("data", "siblings"), default="data",
+                        help="a preference policy's candidates: random actions of the "
+                        "data, or (fetch) the tree node's other actions first")
     parser.add_argument("--reuse-value", action="store_true",
                         help="keep an existing <out>/value.pt and train only the policy")
     args = parser.parse_args(argv)
@@ -79,7 +82,8 @@ def main(argv: list[str] | None = None) -> None:
     policy = replace(policy, **shared, batch_size=args.policy_batch or policy.batch_size,
                      learning_rate=args.lr or policy.learning_rate,
                      temperature=args.temperature, candidates=args.candidates,
-                     beta=args.beta, policy_histories=args.policy_histories)
+                     beta=args.beta, policy_histories=args.policy_histories,
+                     policy_candidates=args.policy_candidates)
     sizes = {name: getattr(args, name) for name in ("width", "layers", "heads", "feedforward")
              if getattr(args, name) is not None}
     sizes["causal"] = not args.bidirectional

@@ -10,6 +10,7 @@ once per image however many prefixes, pairs or Q~ candidates share it.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -165,11 +166,14 @@ class FetchPrefixTable(PrefixTable):
         """(B, 8) the action after each observation-ending prefix (2k + 1 tokens)."""
         return self.actions[samples.row, samples.length // 2]
 
-    def candidates(self, samples: Samples, k: int, rng: np.random.Generator) -> np.ndarray:
-        """(B, k, 8) random actions of the true action's kind, drawn from every action
-        the random sampler produced in the data: its own distribution, without needing
-        a scene to sample in (PICKs lie on some object's top face, PLACEs in the
-        cabinet or the goal)."""
+    def candidates(self, samples: Samples, k: int, rng: np.random.Generator,
+                   siblings: bool = False) -> np.ndarray:
+        """(B, k, 8) actions beside the true one, of its kind: random ones drawn from every
+        action the random sampler produced in the data (its own distribution, without
+        needing a scene to sample in: PICKs lie on some object's top face, PLACEs in the
+        cabinet or the goal), or with siblings first the other actions the search tried
+        at the same tree node (the sampler's alternatives in this very scene and
+        belief), random ones only filling the rest."""
         taken = self.actions[np.arange(self.actions.shape[1])[None, :]
                              < self.lengths[:, None]]
         true = self.next_actions(samples)
@@ -179,4 +183,40 @@ class FetchPrefixTable(PrefixTable):
             rows = np.flatnonzero(true[:, 0] == kind)
             if len(rows):
                 out[rows] = pool[rng.integers(len(pool), size=(len(rows), k))]
+        if siblings:
+            alternatives = self.sibling_actions
+            for b in range(len(samples)):
+                node = self.node_ids[samples.row[b], samples.length[b] // 2]
+                others = [a for a in alternatives[node]
+                          if a[0] == true[b, 0] and not np.array_equal(a, true[b])]
+                for slot, i in enumerate(rng.permutation(len(others))[:k]):
+                    out[b, slot] = others[i]
         return out
+
+    @functools.cached_property
+    def node_ids(self) -> np.ndarray:
+        """(n, horizon + 1) the tree node of each trajectory's prefix h_k (-1 past L):
+        prefixes with equal observations (by content: a simulation that revisits an
+        observation node stores its own copy) and equal actions share an id."""
+        content: dict[bytes, int] = {}
+        image_id = np.array([content.setdefault(row.tobytes(), len(content))
+                             for row in self.pool])
+        ids: dict[tuple[int, bytes, int], int] = {}
+        out = np.full(self.observation_rows.shape, -1, dtype=np.int64)
+        for r in range(len(self)):
+            node = -1
+            for k in range(int(self.lengths[r]) + 1):
+                action = b"" if k == 0 else self.actions[r, k - 1].tobytes()
+                key = (node, action, int(image_id[self.observation_rows[r, k]]))
+                node = out[r, k] = ids.setdefault(key, len(ids))
+        return out
+
+    @functools.cached_property
+    def sibling_actions(self) -> list[list[np.ndarray]]:
+        """The distinct next actions tried at each tree node (node_ids)."""
+        found: list[dict[bytes, np.ndarray]] = [{} for _ in range(int(self.node_ids.max()) + 1)]
+        for r in range(len(self)):
+            for k in range(int(self.lengths[r])):
+                action = self.actions[r, k]
+                found[self.node_ids[r, k]].setdefault(action.tobytes(), action)
+        return [list(f.values()) for f in found]

@@ -152,6 +152,10 @@ class PrefixTable:
         """(B, 2) the action that follows each observation-ending prefix."""
         return self.tokens[samples.row, samples.length]
 
-    def candidates(self, samples: Samples, k: int, rng: np.random.Generator) -> np.ndarray:
-        """(B, k, 2) random actions beside the true one, for the PGP policy's weights."""
+    def candidates(self, samples: Samples, k: int, rng: np.random.Generator,
+                   siblings: bool = False) -> np.ndarray:
+        """(B, k, 2) random actions beside the true one, for the PGP policy's weights
+        (sibling candidates are the fetching table's)."""
+        if siblings:
+            raise ValueError("sibling candidates are drawn from fetching trees only")
         return random_candidates(len(samples), k, rng)

@@ -69,6 +69,10 @@ class TrainConfig:
     policy_histories: str = "all"
     """Whose decisions train a preference policy: "all" trajectories' or only the
     "successful" ones' (as imitation does); their candidates are weighted alike."""
+    policy_candidates: str = "data"
+    """Where a preference policy's candidates come from: "data" (random actions of the
+    data) or "siblings" (fetching: the other actions the search tried at the same tree
+    node first, so the weights compare alternatives in one scene)."""
     rows_per_step: int = 64
     """Trajectories per value step when a causal vector encoder scores all their prefixes
     in one pass (learning/row_batches.py); batch_size is then the pairs (or regressed
@@ -255,11 +259,13 @@ def _scores_rows(model: ValueNetwork | PolicyNetwork, table: PrefixTable) -> boo
 def preference_candidates(table: PrefixTable, samples: Samples, q_network: ValueNetwork,
                           rng: np.random.Generator,
                           temperature: float = hparams.TEMPERATURE,
-                          count: int = hparams.CANDIDATES) -> tuple[torch.Tensor, torch.Tensor]:
-    """The true next action plus count random ones, and their softmax(Q~ / tau) weights."""
+                          count: int = hparams.CANDIDATES, siblings: bool = False
+                          ) -> tuple[torch.Tensor, torch.Tensor]:
+    """The true next action plus count others (the tree node's siblings first, with
+    siblings), and their softmax(Q~ / tau) weights."""
     true = table.next_actions(samples)[:, None, :]
     candidates = np.concatenate(
-        [true, table.candidates(samples, count, rng)], axis=1).astype(np.float32)
+        [true, table.candidates(samples, count, rng, siblings)], axis=1).astype(np.float32)
     if _scores_rows(q_network, table):
         q = candidate_scores(q_network, table, samples, candidates)
     else:
@@ -299,6 +305,9 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
     if config.policy_histories not in ("all", "successful"):
         raise ValueError("policy_histories must be 'all' or 'successful'")
     successful_only = imitation or config.policy_histories == "successful"
+    if config.policy_candidates not in ("data", "siblings"):
+        raise ValueError("policy_candidates must be 'data' or 'siblings'")
+    siblings = config.policy_candidates == "siblings"
     train_rows, val_rows = table.split(config.held_out, config.seed)
     if successful_only and not (table.success[train_rows].any()
                                 and table.success[val_rows].any()):
@@ -311,7 +320,8 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
     val_set = val.subset(eval_rng.integers(len(val), size=min(config.eval_size, len(val))))
     val_candidates = (None if imitation else
                       preference_candidates(table, val_set, q_network, eval_rng,
-                                            config.temperature, config.candidates))
+                                            config.temperature, config.candidates,
+                                            siblings))
     beta = settings.beta if config.beta is None else config.beta
 
     by_rows = _scores_rows(model, table)
@@ -326,7 +336,8 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
             actions = torch.from_numpy(table.next_actions(samples))
             return cvae_elbo(model, actions, condition, beta)
         actions, weights = candidates or preference_candidates(
-            table, samples, q_network, rng, config.temperature, config.candidates)
+            table, samples, q_network, rng, config.temperature, config.candidates,
+            siblings)
         return weighted_cvae(model, actions, condition, weights, beta)
 
     def step(rng: np.random.Generator) -> torch.Tensor:

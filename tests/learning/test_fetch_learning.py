@@ -413,3 +413,45 @@ def test_a_candidates_guide_counts_proposals_and_falls_back_without_a_candidate(
     assert proposal_rejections(guide) == {"no_candidate": guide.fallbacks}
     with pytest.raises(ValueError, match="reading"):
         fetch_guide(domain, *networks, reading="decoded")
+
+
+def test_sibling_candidates_are_the_other_actions_tried_at_the_same_tree_node(
+        table: FetchPrefixTable) -> None:
+    """A tree's trajectories share their root node; a root decision's sibling candidates
+    are other first actions of the same tree (of the same kind, never the true one), and
+    random actions of the data fill the rest."""
+    ids = table.node_ids
+    roots = ids[np.arange(len(table)), table.starts]
+    trees = {tuple(table.observation_rows[r, :table.starts[r] + 1]) for r in range(len(table))}
+    assert len(set(roots.tolist())) == len(trees)
+    decisions = table.decisions(np.arange(len(table)), successful_only=False)
+    at_root = decisions.subset(np.flatnonzero(decisions.length // 2 == table.starts[decisions.row]))
+    candidates = table.candidates(at_root, 5, np.random.default_rng(0), siblings=True)
+    true = table.next_actions(at_root)
+    checked = 0
+    for b in range(len(at_root)):
+        node = ids[at_root.row[b], at_root.length[b] // 2]
+        tried = [table.actions[r, table.starts[r]] for r in np.flatnonzero(roots == node)]
+        others = {a.tobytes() for a in tried if a[0] == true[b, 0]} - {true[b].tobytes()}
+        head = candidates[b, :min(len(others), 5)]
+        assert {c.tobytes() for c in head} <= others
+        assert np.all(candidates[b, :, 0] == true[b, 0])
+        checked += len(head)
+    assert checked >= 1
+    with pytest.raises(ValueError, match="fetching"):
+        from pgp_planner.learning.prefixes import PrefixTable
+        PrefixTable.candidates(table, at_root, 2, np.random.default_rng(0), siblings=True)
+
+
+def test_a_preference_policy_trains_on_sibling_candidates(
+        table: FetchPrefixTable, networks: tuple[ValueNetwork, PolicyNetwork]) -> None:
+    """TrainConfig.policy_candidates = "siblings" (train --policy-candidates siblings)."""
+    _, policy_config = fetch_network_configs(TINY)
+    config = TrainConfig(steps=3, batch_size=8, learning_rate=1e-3, eval_every=1,
+                         patience=10, eval_size=16, optimizer="adam",
+                         policy_candidates="siblings")
+    result = train_policy(table, "pgp", config, networks[0], policy_config, progress=False)
+    assert result.steps_run == 3 and np.isfinite(result.best_metrics["score"])
+    with pytest.raises(ValueError, match="policy_candidates"):
+        train_policy(table, "pgp", replace(config, policy_candidates="tree"), networks[0],
+                     policy_config, progress=False)
