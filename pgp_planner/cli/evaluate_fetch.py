@@ -96,6 +96,7 @@ def main(argv: list[str] | None = None) -> None:
         "planning_s_per_call": asdict(mean_interval(
             [r["planning_s_per_call"] for r in rows if "planning_s_per_call" in r])),
         "no_feasible_action": sum("no_feasible_action" in r for r in rows),
+        "no_belief": sum("no_belief" in r for r in rows),
         "belief_lost": sum(bool(r.get("belief_lost")) for r in rows),
         "policy_proposals": proposed,
         "fallbacks": fallbacks,

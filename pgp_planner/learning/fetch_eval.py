@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from pgp_fetch import FetchConfig, FetchDomain
+from pgp_fetch.belief import BeliefGenerationError
 from pgp_planner.fetch_episode import run_fetch_episode
 from pgp_planner.learning.experiment import outcome_cells, read_csv, write_csv
 from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, proposal_rejections
@@ -58,7 +59,7 @@ class FetchEvalJob:
 def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
     """The episode's row: outcome, steps, return, action tokens, timings and, guided,
     the policy's proposals, fallbacks and rejections (an episode whose root had no
-    feasible action is a failure without steps)."""
+    feasible action, or whose scene gave no initial belief, is a failure without steps)."""
     import torch
     torch.set_num_threads(job.threads)
     guides: list[NetworkGuide] = []
@@ -75,6 +76,9 @@ def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
     except NoFeasibleActionError:  # the sampler found no action at a root: a failure
         return {"seed": job.seed, "success": False, "failed": True, "steps": None,
                 "no_feasible_action": True, **_guide_counts(guides)}
+    except BeliefGenerationError as error:  # a scene without a belief: every method fails
+        return {"seed": job.seed, "success": False, "failed": True, "steps": None,
+                "no_belief": str(error)}
     return {"seed": job.seed, "success": bool(episode.success),
             "failed": bool(episode.failed), "belief_lost": bool(episode.belief_lost),
             "steps": episode.steps, "return": float(sum(episode.rewards)),

@@ -9,6 +9,7 @@ height `place_position` gives the guide's own proposals, with the yaw unchanged.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -45,6 +46,17 @@ def occluder(state: FetchState) -> int:
     tx, ty = state.objects[target].position[:2]
     front = [i for i in others if state.objects[i].position[0] < tx] or others
     return min(front, key=lambda i: abs(float(state.objects[i].position[1]) - ty))
+
+
+def target_points_after_place(domain: FetchDomain, state: FetchState, index: int,
+                              position: np.ndarray) -> int:
+    """Target-labelled points of the camera's object cloud once object index (free, the
+    cup empty) stands at position, everything else as in state: how much of the hidden
+    target a PLACE there leaves in view (0: the line of sight stays blocked)."""
+    objects = list(state.objects)
+    objects[index] = replace(objects[index], position=np.asarray(position, dtype=float))
+    _, observation = domain.observe(FetchState(tuple(objects), -1, state.joints))
+    return int(np.count_nonzero(observation.cloud[:, 3] > 0.5))
 
 
 def pick_history(seed: int, scenario: str = "known_classes",

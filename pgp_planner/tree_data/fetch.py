@@ -9,6 +9,7 @@ defines them for light-dark; each episode depends only on its seed.
 
 from __future__ import annotations
 
+import warnings
 from contextlib import closing
 from dataclasses import asdict
 from functools import partial
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from pgp_fetch.belief import BeliefGenerationError
 from pgp_fetch.config import FetchConfig
 from pgp_planner.evaluation_backends import run_jobs
 from pgp_planner.fetch_episode import run_fetch_episode
@@ -33,14 +35,19 @@ DEFINITION = " ".join(__doc__.split("Definition:")[1].split())
 def fetch_episode_trees(seed: int, options: POMCPOWOptions, n_particles: int,
                         config: FetchConfig, scenario: str = "known_classes"
                         ) -> list[dict[str, np.ndarray]]:
-    """Every tree of one unguided episode, as export arrays, in step order."""
+    """Every tree of one unguided episode, as export arrays, in step order; none for a
+    scene where no initial belief can be drawn (BeliefGenerationError: no pose for the
+    hidden target passes the tests), so one such scene does not end a collection."""
     trees: list[dict[str, np.ndarray]] = []
 
     def keep(step: int, history: History, result: SearchResult) -> None:
         trees.append(tree_arrays(history, result, seed))
 
-    run_fetch_episode(seed, options, n_particles=n_particles, scenario=scenario,
-                      config=config, record=True, on_search=keep)
+    try:
+        run_fetch_episode(seed, options, n_particles=n_particles, scenario=scenario,
+                          config=config, record=True, on_search=keep)
+    except BeliefGenerationError as error:
+        warnings.warn(f"episode {seed} gives no trees: {error}", stacklevel=1)
     return trees
 
 

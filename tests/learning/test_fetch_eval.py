@@ -143,3 +143,43 @@ def test_every_model_the_demo_graph_names_is_that_methods_fetching_networks() ->
             scores = value(history_batch([history(), History([history().observations[0]])]))
         assert torch.isfinite(scores).all() and scores[0] != scores[1]
         assert policy.config.encoder == value.config.encoder
+
+
+def test_moving_the_occluder_aside_brings_the_hidden_target_into_view() -> None:
+    """target_points_after_place (the line-of-sight probe's test): in unknown_classes
+    scene 1 the box in front hides the tool completely where it stands; moved 14 cm to
+    the side it no longer does."""
+    from pgp_fetch import FetchDomain
+    from pgp_planner.fetch_episode import Environment
+    from pgp_planner.learning.fetch_value_map import occluder, target_points_after_place
+
+    config = FetchConfig()
+    env = Environment("unknown_classes", 1, config)
+    state = env.state
+    env.close()
+    domain = FetchDomain(config, "unknown_classes")
+    try:
+        index = occluder(state)
+        assert not state.objects[index].is_target
+        assert target_points_after_place(domain, state, index,
+                                         state.objects[index].position) == 0
+        aside = state.objects[index].position + np.array([0.0, 0.14, 0.0])
+        assert target_points_after_place(domain, state, index, aside) >= 5
+    finally:
+        domain.close()
+
+
+def test_a_scene_without_an_initial_belief_is_a_failed_row_not_a_lost_batch() -> None:
+    """An unknown_classes scene where no hidden-target pose passes the belief's tests
+    (here: no draws allowed) ends its episode as a failure with the reason, and gives a
+    tree collection no trees instead of raising."""
+    from pgp_planner.learning.fetch_eval import FetchEvalJob, run_fetch_eval_episode
+    from pgp_planner.tree_data.fetch import fetch_episode_trees
+
+    config = FetchConfig(belief_tries=0, horizon=2)
+    options = config.search_options(num_simulations=2)
+    row = run_fetch_eval_episode(FetchEvalJob(7, options, "unknown_classes", 2, config))
+    assert row["success"] is False and row["steps"] is None
+    assert "no hidden target pose" in row["no_belief"]
+    with pytest.warns(UserWarning, match="episode 7 gives no trees"):
+        assert fetch_episode_trees(7, options, 2, config, "unknown_classes") == []
