@@ -7,7 +7,9 @@ local process or a Ray node without the model files) and get the same rows.
 `evaluate_fetch` writes a JSON summary per run; its episodes are reduced here to the
 cells of the light-dark summary (`experiment.outcome_cells`), so both domains report the
 same intervals and plot with the same helpers. Rows are keyed by (method, scenario,
-simulations): a rerun replaces its row instead of adding a second one.
+simulations, reading, model): a rerun replaces its row instead of adding a second one.
+Runs on the same scenes are compared episode by episode (`paired_rows`: exact McNemar
+tests), and `episode_rows` lists every episode for the CSV of all of them.
 """
 
 from __future__ import annotations
@@ -29,8 +31,9 @@ from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.pomcpow.errors import NoFeasibleActionError
 from pgp_planner.pomcpow.options import POMCPOWOptions
+from pgp_planner.stats import mcnemar_exact
 
-KEY = ("method", "scenario", "simulations")
+KEY = ("method", "scenario", "simulations", "reading", "model")
 TIMING = ("planning_s", "planning_s_per_call")
 """Episode fields that measure the machine, not the episode (they differ run to run)."""
 
@@ -108,6 +111,7 @@ def summary_row(result: dict[str, object]) -> dict[str, object]:
     return {"method": result["method"],
             "scenario": result.get("scenario", "known_classes"),
             "model": result.get("model") or "",
+            "reading": result.get("reading") or "",
             "episodes": len(episodes),
             "successes": sum(bool(e["success"]) for e in episodes),
             **cells,
@@ -120,15 +124,58 @@ def summary_row(result: dict[str, object]) -> dict[str, object]:
 def merge_rows(path: Path, rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
     """Write rows into the CSV at path, replacing rows with the same KEY; returns the
     merged rows (CSV cells are compared as text, so 12 and "12" are the same key)."""
-    merged = {tuple(str(r[k]) for k in KEY): r
+    merged = {tuple(str(r.get(k, "")) for k in KEY): r
               for r in (read_csv(path) if Path(path).exists() else [])}
     for row in rows:
-        merged[tuple(str(row[k]) for k in KEY)] = row
+        merged[tuple(str(row.get(k, "")) for k in KEY)] = row
     result = list(merged.values())
     write_csv(Path(path), result)
     return result
 
 
-def rows_from_json(paths: Iterable[Path]) -> list[dict[str, object]]:
-    """summary_row of each evaluate_fetch JSON file."""
-    return [summary_row(json.loads(Path(p).read_text())) for p in paths]
+def read_results(paths: Iterable[Path]) -> list[dict[str, object]]:
+    """The evaluate_fetch JSON summaries at paths."""
+    return [json.loads(Path(p).read_text()) for p in paths]
+
+
+def run_name(result: dict[str, object]) -> str:
+    """A run's short name: method, simulations, a reading other than literal, model."""
+    reading = result.get("reading") or "literal"
+    model = Path(str(result["model"])).name if result.get("model") else ""
+    parts = [str(result["method"]), f"{result['simulations']} sims",
+             *([] if reading == "literal" else [reading]), *([model] if model else [])]
+    return " ".join(parts)
+
+
+EPISODE_FIELDS = ("success", "steps", "return", "planning_s_per_call", "policy_proposals",
+                  "fallbacks", "no_belief", "no_feasible_action")
+
+
+def episode_rows(results: Iterable[dict[str, object]]) -> list[dict[str, object]]:
+    """Every episode of every run: the run's name, scenario and seed, then its outcome."""
+    return [{"run": run_name(r), "scenario": r.get("scenario", "known_classes"),
+             "seed": e["seed"], **{k: e.get(k, "") for k in EPISODE_FIELDS}}
+            for r in results for e in r["episodes_detail"]]
+
+
+def paired_rows(results: list[dict[str, object]]) -> list[dict[str, object]]:
+    """For every two runs of one scenario that share scenes: the scenes only the first
+    fetched, only the second, and the exact McNemar p of that split."""
+    rows = []
+    for i, first in enumerate(results):
+        for second in results[i + 1:]:
+            if first.get("scenario") != second.get("scenario"):
+                continue
+            a = {e["seed"]: bool(e["success"]) for e in first["episodes_detail"]}
+            b = {e["seed"]: bool(e["success"]) for e in second["episodes_detail"]}
+            common = sorted(a.keys() & b.keys())
+            if not common:
+                continue
+            only_first = sum(a[s] and not b[s] for s in common)
+            only_second = sum(b[s] and not a[s] for s in common)
+            rows.append({"first": run_name(first), "second": run_name(second),
+                         "scenes": len(common), "first_successes": sum(a[s] for s in common),
+                         "second_successes": sum(b[s] for s in common),
+                         "only_first": only_first, "only_second": only_second,
+                         "p": mcnemar_exact(only_first, only_second)})
+    return rows

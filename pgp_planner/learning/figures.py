@@ -61,15 +61,32 @@ def plot_data_size(summary: list[dict[str, object]], path: Path) -> Path:
     return save(fig, path)
 
 
+def _run_label(row: dict[str, object], rows: list[dict[str, object]]) -> str:
+    """The method's label plus what tells this row from the others: the scenario, the
+    simulations, a reading other than literal, the model folder (each only when the rows
+    differ in it)."""
+    def varies(key: str) -> bool:
+        return len({str(r.get(key, "")) for r in rows}) > 1
+
+    parts = [LABELS[str(row["method"])]]
+    if varies("simulations"):
+        parts.append(f"{row['simulations']} sims")
+    if varies("reading") and str(row.get("reading", "")) not in ("", "literal"):
+        parts.append(str(row["reading"]))
+    if varies("model") and row.get("model"):
+        parts.append(Path(str(row["model"])).name)
+    if varies("scenario"):
+        parts.append(str(row["scenario"]).split("_")[0])
+    return "\n".join(parts)
+
+
 def plot_methods(summary: list[dict[str, object]], path: Path) -> Path:
     """Three panels (success rate; steps of successful episodes; planning time per call)
     with 95% CIs, one point per (scenario, method) row of a summary CSV."""
     order = list(LABELS)
-    rows = sorted(summary, key=lambda r: (str(r["scenario"]), order.index(str(r["method"]))))
-    scenarios = {str(r["scenario"]) for r in rows}
-    names = [LABELS[str(r["method"])]
-             + ("" if len(scenarios) == 1 else "\n" + str(r["scenario"]).split("_")[0])
-             for r in rows]
+    rows = sorted(summary, key=lambda r: (str(r["scenario"]), order.index(str(r["method"])),
+                                          int(r["simulations"]), str(r.get("reading", ""))))
+    names = [_run_label(r, rows) for r in rows]
     fig, axes = plt.subplots(1, 3, figsize=(max(11.0, 2.4 * len(rows)), 3.6))
     panels = (("success", "success", "success rate"),
               ("steps", "steps", "time-steps of successful episodes"),

@@ -73,6 +73,37 @@ def test_table_rows_have_wilson_and_t_intervals_and_reruns_replace_rows(
     assert float(one["steps"]) == 5.0 and math.isnan(float(one["steps_low"]))
 
 
+def test_runs_on_the_same_scenes_are_paired_and_every_episode_is_listed(
+        tmp_path: Path) -> None:
+    """fetch_eval_table --episodes-csv / --paired-csv: one row per episode of every run, and
+    for every two runs the scenes only one fetched with the exact McNemar p; two readings of
+    one method at one budget are two rows of the summary, not one."""
+    from pgp_planner.stats import mcnemar_exact
+
+    unguided = result("unguided", [True, False, True, False, True, False, False],
+                      [4, 8, 6, 8, 8, 8, 8])
+    pgp = result("pgp", [True, True, True, True, True, False, True], [3, 4, 3, 5, 4, 8, 2])
+    pgp["model"] = "models/fetch/pgp_unknown"
+    candidates = dict(pgp, reading="candidates")
+    files = []
+    for name, data in (("u", unguided), ("p", pgp), ("c", candidates)):
+        files.append(tmp_path / f"{name}.json")
+        files[-1].write_text(json.dumps(data))
+    table, episodes, paired = (tmp_path / n for n in ("t.csv", "e.csv", "p.csv"))
+    fetch_eval_table.main([*map(str, files), "--csv", str(table), "--figure",
+                           str(tmp_path / "f.png"), "--episodes-csv", str(episodes),
+                           "--paired-csv", str(paired)])
+    assert len(read_csv(table)) == 3
+    listed = read_csv(episodes)
+    assert len(listed) == 3 * 8 and {r["run"] for r in listed} == {
+        "unguided 12 sims", "pgp 12 sims pgp_unknown", "pgp 12 sims candidates pgp_unknown"}
+    first = next(r for r in read_csv(paired) if r["first"] == "unguided 12 sims"
+                 and r["second"] == "pgp 12 sims pgp_unknown")
+    # unguided fetched scenes 0, 2, 4; PGP all but 5 and 7: only PGP fetched 1, 3 and 6
+    assert (first["scenes"], first["only_first"], first["only_second"]) == ("8", "0", "3")
+    assert float(first["p"]) == pytest.approx(mcnemar_exact(0, 3)) == pytest.approx(0.25)
+
+
 class PrefersPoint(nn.Module):
     """A stand-in Q~ that scores the candidate PLACE token by its distance to a point."""
 
