@@ -61,6 +61,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="guided methods: how the policy proposes: its tokens as they "
                         "are, moved onto the nearest realisable action, or its likeliest "
                         "of the sampler's candidates (PROPOSAL_READINGS)")
+    parser.add_argument("--rollout-mix", type=float, default=0.0,
+                        help="guided methods: share of a leaf's value from a random rollout "
+                        "(the demo graph's planner: 0.5); 0 is the paper's method")
     parser.add_argument("--workers", type=int, default=1,
                         help="worker processes (local) or CPUs of a local Ray instance")
     parser.add_argument("--backend", choices=BACKENDS, default="local")
@@ -68,13 +71,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, help="JSON summary file")
     parser.add_argument("--csv", type=Path, help="CSV of runs to merge this run's row into")
     args = parser.parse_args(argv)
+    if not 0.0 <= args.rollout_mix <= 1.0:
+        parser.error("--rollout-mix must be in [0, 1]")
 
     config = FetchConfig()
     options = config.search_options(num_simulations=args.simulations,
                                     scenario=args.scenario, method=args.method)
     networks = None if args.method == "unguided" else load_fetch_networks(args.model)
     jobs = [FetchEvalJob(seed, options, args.scenario, args.particles, config, networks,
-                         args.goal_place_first, args.threads, args.reading)
+                         args.goal_place_first, args.threads, args.reading,
+                         args.rollout_mix)
             for seed in range(args.seed, args.seed + args.episodes)]
     rows = list(tqdm(run_jobs(run_fetch_eval_episode, jobs, args.backend, args.workers,
                               args.address), total=len(jobs), unit="episode"))
@@ -89,6 +95,7 @@ def main(argv: list[str] | None = None) -> None:
         "exploration": options.exploration,
         "goal_place_first": bool(args.goal_place_first and networks is not None),
         "reading": None if networks is None else args.reading,
+        "rollout_mix": 0.0 if networks is None else args.rollout_mix,
         "backend": args.backend, "workers": args.workers,
         "success_rate": asdict(wilson_interval(len(successes), len(rows))),
         "steps_of_successes": (asdict(mean_interval([r["steps"] for r in successes]))

@@ -7,7 +7,8 @@ local process or a Ray node without the model files) and get the same rows.
 `evaluate_fetch` writes a JSON summary per run; its episodes are reduced here to the
 cells of the light-dark summary (`experiment.outcome_cells`), so both domains report the
 same intervals and plot with the same helpers. Rows are keyed by (method, scenario,
-simulations, reading, model): a rerun replaces its row instead of adding a second one.
+simulations, reading, model, rollout mix): a rerun replaces its row instead of adding a
+second one.
 Runs on the same scenes are compared episode by episode (`paired_rows`: exact McNemar
 tests), and `episode_rows` lists every episode for the CSV of all of them.
 """
@@ -30,10 +31,11 @@ from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, propos
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.pomcpow.errors import NoFeasibleActionError
+from pgp_planner.pomcpow.hooks import MixedEvaluator, RolloutEvaluator
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.stats import mcnemar_exact
 
-KEY = ("method", "scenario", "simulations", "reading", "model")
+KEY = ("method", "scenario", "simulations", "reading", "model", "rollout_mix")
 TIMING = ("planning_s", "planning_s_per_call")
 """Episode fields that measure the machine, not the episode (they differ run to run)."""
 
@@ -57,6 +59,9 @@ class FetchEvalJob:
     """torch CPU threads in the worker."""
     reading: str = "literal"
     """Guided: how the policy proposes (PROPOSAL_READINGS)."""
+    rollout_mix: float = 0.0
+    """Guided: share of a leaf's value from a random rollout (MixedEvaluator), as the demo
+    graph's planner runs (config/graph.yaml); 0 is the paper's PGP."""
 
 
 def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
@@ -70,7 +75,9 @@ def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
     def guidance(domain: FetchDomain) -> dict[str, object]:
         guides.append(fetch_guide(domain, *job.networks, reading=job.reading))
         proposal = GoalPlaceFirst(domain, guides[-1]) if job.goal_place_first else guides[-1]
-        return {"proposal": proposal, "evaluator": guides[-1]}
+        evaluator = guides[-1] if not job.rollout_mix else MixedEvaluator(
+            guides[-1], RolloutEvaluator(domain, job.options.discount), job.rollout_mix)
+        return {"proposal": proposal, "evaluator": evaluator}
 
     try:
         episode = run_fetch_episode(job.seed, job.options, n_particles=job.particles,
@@ -112,6 +119,7 @@ def summary_row(result: dict[str, object]) -> dict[str, object]:
             "scenario": result.get("scenario", "known_classes"),
             "model": result.get("model") or "",
             "reading": result.get("reading") or "",
+            "rollout_mix": result.get("rollout_mix") or 0.0,
             "episodes": len(episodes),
             "successes": sum(bool(e["success"]) for e in episodes),
             **cells,
@@ -139,11 +147,14 @@ def read_results(paths: Iterable[Path]) -> list[dict[str, object]]:
 
 
 def run_name(result: dict[str, object]) -> str:
-    """A run's short name: method, simulations, a reading other than literal, model."""
+    """A run's short name: method, simulations, a reading other than literal, model,
+    a rollout mix other than 0."""
     reading = result.get("reading") or "literal"
     model = Path(str(result["model"])).name if result.get("model") else ""
+    mix = float(result.get("rollout_mix") or 0.0)
     parts = [str(result["method"]), f"{result['simulations']} sims",
-             *([] if reading == "literal" else [reading]), *([model] if model else [])]
+             *([] if reading == "literal" else [reading]), *([model] if model else []),
+             *([f"rollout mix {mix:g}"] if mix else [])]
     return " ".join(parts)
 
 

@@ -63,8 +63,8 @@ def plot_data_size(summary: list[dict[str, object]], path: Path) -> Path:
 
 def _run_label(row: dict[str, object], rows: list[dict[str, object]]) -> str:
     """The method's label plus what tells this row from the others: the scenario, the
-    simulations, a reading other than literal, the model folder (each only when the rows
-    differ in it)."""
+    simulations, a reading other than literal, the model folder, a rollout mix (each only
+    when the rows differ in it)."""
     def varies(key: str) -> bool:
         return len({str(r.get(key, "")) for r in rows}) > 1
 
@@ -75,6 +75,8 @@ def _run_label(row: dict[str, object], rows: list[dict[str, object]]) -> str:
         parts.append(str(row["reading"]))
     if varies("model") and row.get("model"):
         parts.append(Path(str(row["model"])).name)
+    if varies("rollout_mix") and float(row.get("rollout_mix") or 0.0):
+        parts.append(f"mix {float(row['rollout_mix']):g}")
     if varies("scenario"):
         parts.append(str(row["scenario"]).split("_")[0])
     return "\n".join(parts)

@@ -455,3 +455,22 @@ def test_a_preference_policy_trains_on_sibling_candidates(
     with pytest.raises(ValueError, match="policy_candidates"):
         train_policy(table, "pgp", replace(config, policy_candidates="tree"), networks[0],
                      policy_config, progress=False)
+
+
+def test_an_evaluation_episode_can_mix_rollouts_into_the_leaf_values(
+        networks: tuple[ValueNetwork, PolicyNetwork]) -> None:
+    """FetchEvalJob.rollout_mix (evaluate_fetch --rollout-mix, as the demo graph plans):
+    the guided episode plans and acts with V~ mixed with rollouts; a mix outside [0, 1]
+    is refused."""
+    from pgp_planner.cli import evaluate_fetch
+    from pgp_planner.learning.fetch_eval import FetchEvalJob, run_fetch_eval_episode
+
+    options = CONFIG.search_options(num_simulations=3)
+    row = run_fetch_eval_episode(FetchEvalJob(SCENE_SEED, options, "known_classes", 4,
+                                              CONFIG, networks, rollout_mix=0.5))
+    assert row["steps"] >= 1 and row["policy_proposals"] >= 1
+    with pytest.raises(ValueError, match="mix must be in"):
+        run_fetch_eval_episode(FetchEvalJob(SCENE_SEED, options, "known_classes", 4,
+                                            CONFIG, networks, rollout_mix=1.5))
+    with pytest.raises(SystemExit):
+        evaluate_fetch.main(["--method", "unguided", "--rollout-mix", "2"])
