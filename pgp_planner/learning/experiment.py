@@ -165,10 +165,12 @@ class EpisodeLog:
 
 
 def write_csv(path: Path, rows: list[dict[str, object]]) -> None:
-    """Rows with the first row's keys as header."""
+    """Rows under the union of their keys (first seen first), a missing cell empty: rows
+    read from an older file lack the columns added since."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    fields = list(dict.fromkeys(key for row in rows for key in row))
     with path.open("w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(file, fieldnames=fields, restval="")
         writer.writeheader()
         writer.writerows(rows)
 

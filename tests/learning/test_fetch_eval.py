@@ -15,7 +15,7 @@ from torch import nn
 from pgp_fetch.config import FetchConfig
 from pgp_fetch.types import FetchState, ObjectPose
 from pgp_planner.cli import fetch_eval_table
-from pgp_planner.learning.experiment import read_csv
+from pgp_planner.learning.experiment import read_csv, write_csv
 from pgp_planner.learning.fetch_data import candidates_batch
 from pgp_planner.learning.fetch_guide import load_fetch_networks
 from pgp_planner.learning.fetch_value_map import (
@@ -94,6 +94,12 @@ def test_runs_on_the_same_scenes_are_paired_and_every_episode_is_listed(
                            str(tmp_path / "f.png"), "--episodes-csv", str(episodes),
                            "--paired-csv", str(paired)])
     assert len(read_csv(table)) == 3
+    older = [{k: v for k, v in r.items() if k != "rollout_mix"} for r in read_csv(table)]
+    write_csv(table, older)  # as a CSV written before the column existed
+    mixed = tmp_path / "m.json"
+    mixed.write_text(json.dumps(dict(pgp, rollout_mix=0.5)))
+    fetch_eval_table.main([str(mixed), "--csv", str(table), "--figure", str(tmp_path / "f.png")])
+    assert sorted(r["rollout_mix"] for r in read_csv(table)) == ["", "", "", "0.5"]
     listed = read_csv(episodes)
     assert len(listed) == 3 * 8 and {r["run"] for r in listed} == {
         "unguided 12 sims", "pgp 12 sims pgp_unknown", "pgp 12 sims candidates pgp_unknown"}
