@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from pgp_fetch import PICK, FetchConfig, FetchDomain
+from pgp_fetch import PICK, FetchConfig, FetchDomain, FetchState
 from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
 from pgp_planner.learning.fetch_data import FetchPrefixTable, history_batch
 from pgp_planner.learning.fetch_guide import fetch_guide
@@ -25,7 +25,7 @@ from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
 from pgp_planner.learning.training import TrainConfig, train_policy, train_value
 from pgp_planner.plan_request import ModelUnavailableError, PlanRequest
 from pgp_planner.pomcpow import POMCPOW, ROOT
-from pgp_planner.pomcpow.domain import History
+from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_planner.service import FetchPlanner, PlannerConfig
 from pgp_planner.tree_data.fetch import collect_fetch_trees
 from tests.learning.helpers import single_threaded
@@ -62,6 +62,27 @@ def networks(table: FetchPrefixTable) -> tuple[ValueNetwork, PolicyNetwork]:
                         progress=False).model
     policy = train_policy(table, "pgp", quick, value, policy_config, progress=False).model
     return value, policy
+
+
+def scene_start() -> FetchState:
+    """The true state of known_classes scene SCENE_SEED."""
+    from pgp_fetch.scene import state_from_world
+    from pgp_world import World
+
+    world = World()
+    world.reset("known_classes", SCENE_SEED)
+    start = state_from_world(world)
+    world.close()
+    return start
+
+
+def scene_belief(domain: FetchDomain, start: FetchState) -> ParticleBelief:
+    """4 particles of the simulated belief of start (the visible objects, a hidden
+    target)."""
+    from pgp_fetch.belief import initial_belief
+
+    return initial_belief("known_classes", start.objects[1:], 4, np.random.default_rng(0),
+                          joints=start.joints, domain=domain)
 
 
 @pytest.fixture(scope="module")
@@ -120,16 +141,9 @@ def test_fetch_checkpoint_round_trip_gives_identical_outputs(
 
 def test_batched_and_single_leaf_values_agree_on_fetch_histories(
         domain: FetchDomain, networks: tuple[ValueNetwork, PolicyNetwork]) -> None:
-    from pgp_fetch.belief import initial_belief
-    from pgp_fetch.scene import state_from_world
-    from pgp_world import World
 
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    start = state_from_world(world)
-    world.close()
-    belief = initial_belief("known_classes", start.objects[1:], 4, np.random.default_rng(0),
-                            joints=start.joints, domain=domain)
+    start = scene_start()
+    belief = scene_belief(domain, start)
     guide = fetch_guide(domain, *networks)
     _, o0 = domain.observe(start)
     result = POMCPOW(domain, CONFIG.search_options(num_simulations=6, seed=1),
@@ -147,15 +161,10 @@ def test_batched_and_single_leaf_values_agree_on_fetch_histories(
 
 
 def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -> None:
-    from pgp_fetch.scene import state_from_world
     from pgp_planner.learning.fetch_guide import FetchTokenRealiser, TokenProjection
     from pgp_planner.pomcpow.rng import FastRng
-    from pgp_world import World
 
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    start = state_from_world(world)
-    world.close()
+    start = scene_start()
     occluder = start.objects[1]
     top = occluder.position + np.array([0.0, 0.0, occluder.size[2] / 2])
     token = np.array([0.0, *top, 0.0, 0.0, 1.0, 0.0])
@@ -181,9 +190,6 @@ def test_realised_pick_proposal_uses_the_proposed_contact(domain: FetchDomain) -
 def test_fetch_planner_loads_the_folder_once_and_plans_with_it(
         tmp_path: Path, networks: tuple[ValueNetwork, PolicyNetwork],
         table: FetchPrefixTable) -> None:
-    from pgp_fetch.belief import initial_belief
-    from pgp_fetch.scene import state_from_world
-    from pgp_world import World
 
     for model, name in zip(networks, (VALUE_FILE, POLICY_FILE), strict=True):
         save_checkpoint(tmp_path / name, model, method="pgp", seed=0, data=table.manifest,
@@ -191,13 +197,8 @@ def test_fetch_planner_loads_the_folder_once_and_plans_with_it(
     planner = FetchPlanner(PlannerConfig(model_pgp=str(tmp_path), model_igp="/nonexistent"),
                            CONFIG)
     try:
-        world = World()
-        world.reset("known_classes", SCENE_SEED)
-        start = state_from_world(world)
-        world.close()
-        belief = initial_belief("known_classes", start.objects[1:], 4,
-                                np.random.default_rng(0), joints=start.joints,
-                                domain=planner.domain)
+        start = scene_start()
+        belief = scene_belief(planner.domain, start)
         _, o0 = planner.domain.observe(start)
         request = PlanRequest(belief=belief, history=History([o0], []), num_simulations=5,
                               deadline_s=None, method="pgp", seed=2)
@@ -232,17 +233,12 @@ def test_a_held_target_is_first_proposed_for_the_goal(domain: FetchDomain) -> No
     """GoalPlaceFirst: the first proposal at a belief node whose particle holds the target
     is a PLACE in the goal region; the next ones, and those for a held box, are the inner
     proposal's."""
-    from pgp_fetch.scene import state_from_world
     from pgp_planner.learning.fetch_guide import GoalPlaceFirst
     from pgp_planner.pomcpow.rng import FastRng
     from pgp_planner.pomcpow.tree import SearchTree
-    from pgp_world import World
     from pgp_world.fixtures import in_goal_square
 
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    start = state_from_world(world)
-    world.close()
+    start = scene_start()
 
     class Inner:
         calls = 0
@@ -277,16 +273,11 @@ def test_place_tokens_between_the_goal_and_the_shelf_are_rejected(domain: FetchD
     square is realised where it is, one on the shelf that touches a box at the nearest
     clear centre around it."""
     from pgp_fetch.sampling import in_place_regions
-    from pgp_fetch.scene import state_from_world
     from pgp_planner.learning.fetch_guide import FetchTokenRealiser, TokenProjection
     from pgp_planner.pomcpow.rng import FastRng
-    from pgp_world import World
     from pgp_world.fixtures import GOAL_CENTER
 
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    start = state_from_world(world)
-    world.close()
+    start = scene_start()
     pick = domain.sample_pick(start, FastRng(1), index=1)
     assert pick is not None
     held, _, _, _ = domain.step(start, pick, FastRng(0))
@@ -313,16 +304,11 @@ def test_candidate_chooser_proposes_the_scorers_favourite_of_feasible_candidates
     chooser takes the candidate the scorer rates highest (here: contacts on one object,
     then PLACEs nearest the goal) among the sampler's candidates, and falls back (None,
     counted) only when no candidate has a motion."""
-    from pgp_fetch.scene import state_from_world
     from pgp_planner.learning.fetch_guide import CandidateChoice, CandidateChooser
     from pgp_planner.pomcpow.rng import FastRng
-    from pgp_world import World
     from pgp_world.fixtures import GOAL_CENTER
 
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    start = state_from_world(world)
-    world.close()
+    start = scene_start()
     favourite = start.objects[2].position[:2]
     scored: list[np.ndarray] = []
 
@@ -382,21 +368,14 @@ def test_a_candidates_guide_counts_proposals_and_falls_back_without_a_candidate(
     """fetch_guide(reading="candidates" or "q_candidates") plans with the networks' choices
     (no fallback on a scene with feasible PICKs); a chooser without candidates hands over
     to the random sampler and counts it."""
-    from pgp_fetch.belief import initial_belief
-    from pgp_fetch.scene import state_from_world
     from pgp_planner.learning.fetch_guide import (
         CandidateChoice,
         CandidateChooser,
         proposal_rejections,
     )
-    from pgp_world import World
 
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    start = state_from_world(world)
-    world.close()
-    belief = initial_belief("known_classes", start.objects[1:], 4, np.random.default_rng(0),
-                            joints=start.joints, domain=domain)
+    start = scene_start()
+    belief = scene_belief(domain, start)
     _, o0 = domain.observe(start)
     for reading in ("q_candidates", "candidates"):
         guide = fetch_guide(domain, *networks, reading=reading)
