@@ -201,11 +201,13 @@ class CandidateChoice:
 
 
 class CandidateChooser:
-    """NetworkGuide.choose on the fetching domain: the policy's likeliest of K feasible
-    sampler candidates. Every proposal is of the particle's kind (PICK with a free cup,
-    else PLACE) and passes the sampler's face / clearance tests, so a fallback means only
-    that no candidate had an IK and motion (or the tests found none). Choosing the best of
-    K under pi_theta samples the sampler's distribution tilted toward the policy."""
+    """NetworkGuide.choose on the fetching domain: the best of K feasible sampler
+    candidates under the guide's scorer (the policy's ELBO, or Q~). Every proposal is of
+    the particle's kind (PICK with a free cup, else PLACE) and passes the sampler's face /
+    clearance tests, so a fallback means only that no candidate had an IK and motion (or
+    the tests found none). The best of K samples the sampler's distribution tilted toward
+    the networks; with the shipped networks that tilt fetched far less than the literal
+    reading (docs/fetch_learning.md, "Proposals chosen among the sampler's candidates")."""
 
     def __init__(self, domain: FetchDomain, choice: CandidateChoice | None = None) -> None:
         self.domain = domain
