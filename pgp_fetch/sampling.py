@@ -295,7 +295,7 @@ def sample_place(world: World, planner: MotionPlanner, state: FetchState, rng: F
     place_releases with an IK, descent, lift and motion (goal_only: in the goal region
     whatever is held; transit: see _motion)."""
     for position, dyaw, release in place_releases(world, state, rng, config, goal_only):
-        action = _place_motion(world, planner, state, position, dyaw, release, config,
+        action = realise_release(world, planner, state, position, dyaw, release, config,
                                _seed(rng), transit)
         if action is not None:
             return action
@@ -335,9 +335,13 @@ def release_tip(world: World, state: FetchState, position: np.ndarray, dyaw: flo
     return tip if ok else None
 
 
-def _place_motion(world: World, planner: MotionPlanner, state: FetchState,
-                  position: np.ndarray, dyaw: float, release: tuple[np.ndarray, np.ndarray],
-                  config: FetchConfig, seed: int, transit: bool = True) -> FetchAction | None:
+def realise_release(world: World, planner: MotionPlanner, state: FetchState,
+                    position: np.ndarray, dyaw: float, release: tuple[np.ndarray, np.ndarray],
+                    config: FetchConfig, seed: int, transit: bool = True
+                    ) -> FetchAction | None:
+    """The PLACE at position / dyaw whose release tip pose (release_tip's, already
+    tested clear) is known, with its motion; None when IK, the descent, the lift or the
+    motion plan fails."""
     planned = _motion(world, planner, state, *release, config, -1, seed, transit)
     if planned is None:
         return None
@@ -354,7 +358,7 @@ def realise_place(world: World, planner: MotionPlanner, state: FetchState,
     release = release_tip(world, state, position, dyaw, config)
     if release is None:
         return None
-    return _place_motion(world, planner, state, position, dyaw, release, config, seed)
+    return realise_release(world, planner, state, position, dyaw, release, config, seed)
 
 
 def infeasible_action() -> FetchAction:

@@ -58,9 +58,10 @@ def main(argv: list[str] | None = None) -> None:
                         default=True, help="guided methods: a held target's first proposal "
                         "is a goal PLACE, as in the planner service (GoalPlaceFirst)")
     parser.add_argument("--reading", choices=PROPOSAL_READINGS, default="literal",
-                        help="guided methods: how the policy proposes: its tokens as they "
-                        "are, moved onto the nearest realisable action, or its likeliest "
-                        "of the sampler's candidates (PROPOSAL_READINGS)")
+                        help="guided methods: how proposals are made: the policy's tokens "
+                        "as they are, moved onto the nearest realisable action, or the "
+                        "best of the sampler's candidates by the policy's likelihood or by "
+                        "Q~ (PROPOSAL_READINGS)")
     parser.add_argument("--rollout-mix", type=float, default=0.0,
                         help="guided methods: share of a leaf's value from a random rollout "
                         "(the demo graph's planner: 0.5); 0 is the paper's method")

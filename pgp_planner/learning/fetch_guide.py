@@ -40,6 +40,7 @@ from pgp_fetch.sampling import (
     place_releases,
     realise_pick,
     realise_place,
+    realise_release,
 )
 from pgp_fetch.types import FetchAction, FetchState, ObjectPose, pick_token, place_token
 from pgp_planner.learning.checkpoint import load_checkpoint
@@ -160,10 +161,12 @@ class FetchTokenRealiser:
         tries, clear = 0, 0
         for k, xy in enumerate(self._place_points(centre)):
             position = place_position(float(xy[0]), float(xy[1]), height, d.config)
-            if d.release_pose(state, position, dyaw) is None:
+            release = d.release_pose(state, position, dyaw)
+            if release is None:
                 continue
             clear += 1
-            action = realise_place(d.world, d.planner, state, position, dyaw, d.config, seed)
+            action = realise_release(d.world, d.planner, state, position, dyaw, release,
+                                     d.config, seed)
             if action is not None:
                 self.projected["place"] += k > 0
                 return action
@@ -190,14 +193,14 @@ class FetchTokenRealiser:
 
 @dataclass(frozen=True)
 class CandidateChoice:
-    """How many sampler candidates the policy chooses among."""
+    """How many sampler candidates the networks choose among."""
 
     candidates: int = 8
     """Candidates drawn per proposal, each by a fresh run of the sampler's contact /
     release tests (pick_contacts, place_releases), so they follow the random sampler's
     distribution before IK and motion."""
     motions: int = 3
-    """Candidates whose IK and motion are tried, likeliest first, before falling back."""
+    """Candidates whose IK and motion are tried, best scored first, before falling back."""
 
 
 class CandidateChooser:
@@ -234,9 +237,8 @@ class CandidateChooser:
                 action = realise_pick(d.world, d.planner, state, index, point, normal,
                                       d.config, seed)
             else:
-                position, dyaw = drawn[k][:2]
-                action = realise_place(d.world, d.planner, state, position, dyaw,
-                                       d.config, seed)
+                action = realise_release(d.world, d.planner, state, *drawn[k], d.config,
+                                         seed)
             if action is not None:
                 return action
         self.rejections["no_motion"] += 1
@@ -247,7 +249,7 @@ class CandidateChooser:
         d = self.domain
         tests = (pick_contacts(d.world, state, rng, d.config) if pick
                  else place_releases(d.world, state, rng, d.config))
-        return next(iter(tests), None)
+        return next(tests, None)
 
 
 class GoalPlaceFirst:

@@ -56,7 +56,8 @@ def vector_batch(histories: Sequence[History]) -> TokenBatch:
 
 Realise = Callable[[np.ndarray, State, FastRng], Action | None]
 Scorer = Callable[[np.ndarray], np.ndarray]
-"""(K, action_dim) candidate tokens -> (K,) log-likelihood scores under pi_theta(. | h)."""
+"""(K, action_dim) candidate tokens -> (K,) scores at one history, higher better:
+log pi_theta(a | h) or Q~(h, a)."""
 Choose = Callable[[Scorer, State, FastRng], Action | None]
 """(scorer of the node's history, particle, stream) -> the chosen feasible action, None
 when no candidate is feasible."""
@@ -90,7 +91,7 @@ class NetworkGuide:
         self.batcher = batcher
         self.realise = realise
         self.choose = choose
-        """When set (with a policy), proposals are the policy's choice among choose's
+        """When set (with a policy), proposals are the networks' choice among choose's
         candidates instead of decoded tokens; realise is then unused."""
         self.choose_by = choose_by
         """Rank choose's candidates by "policy" (log pi_theta(a | h)) or "value" (Q~(h, a),

@@ -27,8 +27,12 @@ def cvae_terms(policy: PolicyNetwork, actions: torch.Tensor,
     mean, log_var = policy.encode(actions, condition)
     z = mean + torch.randn_like(mean) * (0.5 * log_var).exp()
     reconstruction = (policy.decode(z, condition) - actions).pow(2).sum(-1)
-    kl = 0.5 * (mean.pow(2) + log_var.exp() - 1.0 - log_var).sum(-1)
-    return reconstruction, kl
+    return reconstruction, _kl_to_prior(mean, log_var)
+
+
+def _kl_to_prior(mean: torch.Tensor, log_var: torch.Tensor) -> torch.Tensor:
+    """KL(N(mean, exp(log_var)) || N(0, I)), summed over the latent (last) dimension."""
+    return 0.5 * (mean.pow(2) + log_var.exp() - 1.0 - log_var).sum(-1)
 
 
 def cvae_elbo(policy: PolicyNetwork, actions: torch.Tensor, condition: torch.Tensor,
@@ -46,8 +50,7 @@ def cvae_log_likelihood(policy: PolicyNetwork, actions: torch.Tensor,
     the policy was trained with, and no noise reorders close candidates)."""
     mean, log_var = policy.encode(actions, condition)
     reconstruction = (policy.decode(mean, condition) - actions).pow(2).sum(-1)
-    kl = 0.5 * (mean.pow(2) + log_var.exp() - 1.0 - log_var).sum(-1)
-    return -(0.5 * reconstruction + kl)
+    return -(0.5 * reconstruction + _kl_to_prior(mean, log_var))
 
 
 def candidate_weights(q_values: torch.Tensor, temperature: float) -> torch.Tensor:
