@@ -8,11 +8,13 @@ from dataclasses import dataclass, field
 from pgp_planner.plan_request import METHODS, ModelUnavailableError, UnknownMethodError
 from pgp_world.config import CameraConfig
 
-PROPOSAL_READINGS = ("literal", "projected", "candidates", "q_candidates")
+PROPOSAL_READINGS = ("literal", "projected", "candidates", "position_candidates",
+                     "pick_candidates", "q_candidates")
 """How a guided search proposes on the fetching domain: the policy's tokens as they are,
 its tokens moved onto realisable actions (fetch_guide.TokenProjection), or the best of
 the random sampler's feasible candidates (fetch_guide.CandidateChooser) by the policy's
-likelihood or by the value's Q~."""
+likelihood (of the whole token; of a PLACE's release point, not its yaw; of PICKs only,
+PLACEs left to the sampler) or by the value's Q~."""
 
 
 @dataclass(frozen=True)

@@ -201,6 +201,14 @@ class CandidateChoice:
     distribution before IK and motion."""
     motions: int = 3
     """Candidates whose IK and motion are tried, best scored first, before falling back."""
+    score_yaw: bool = True
+    """False: PLACE candidates are scored with one common yaw change (0), so they are
+    ranked by where they release, not by how far they turn the object (the CVAE's density
+    over raw tokens is dominated by the uniform +-pi yaw); the chosen PLACE keeps its
+    sampled yaw."""
+    places: bool = True
+    """False: only PICKs are chosen; a PLACE proposal falls back to the random sampler
+    (counted: place_left_to_sampler)."""
 
 
 class CandidateChooser:
@@ -223,13 +231,17 @@ class CandidateChooser:
         d = self.domain
         d.show(state)
         pick = state.held < 0
+        if not pick and not self.choice.places:
+            self.rejections["place_left_to_sampler"] += 1
+            return None
         drawn = [self._draw(state, rng, pick) for _ in range(self.choice.candidates)]
         drawn = [c for c in drawn if c is not None]
         if not drawn:
             self.rejections["no_candidate"] += 1
             return None
-        scores = score(np.stack([pick_token(*c[1:]) if pick else place_token(*c[:2])
-                                 for c in drawn]))
+        scores = score(np.stack([
+            pick_token(*c[1:]) if pick else
+            place_token(c[0], c[1] if self.choice.score_yaw else 0.0) for c in drawn]))
         for k in np.argsort(-scores, kind="stable")[:self.choice.motions]:
             seed = int(rng.random() * 2**31)
             if pick:
@@ -295,7 +307,9 @@ def fetch_guide(domain: FetchDomain, value: ValueNetwork, policy: PolicyNetwork 
     world."""
     if reading not in PROPOSAL_READINGS:
         raise ValueError(f"reading must be one of {PROPOSAL_READINGS}, not {reading!r}")
-    chooser = CandidateChooser(domain) if reading.endswith("candidates") else None
+    chooser = (CandidateChooser(domain, CandidateChoice(
+        score_yaw=reading != "position_candidates", places=reading != "pick_candidates"))
+        if reading.endswith("candidates") else None)
     realiser = (None if chooser is not None else
                 FetchTokenRealiser(domain, TokenProjection(enabled=reading == "projected")))
     return NetworkGuide(value, policy, random_proposal=RandomProposal(domain),

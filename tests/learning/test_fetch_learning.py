@@ -336,6 +336,40 @@ def test_candidate_chooser_proposes_the_scorers_favourite_of_feasible_candidates
     assert chooser.rejections == {}
 
 
+def test_a_chooser_can_score_places_without_their_yaw_or_leave_places_to_the_sampler(
+        domain: FetchDomain) -> None:
+    """Readings "position_candidates" and "pick_candidates": the scorer sees every PLACE
+    candidate with yaw change 0 (the chosen PLACE keeps its sampled yaw); or a PLACE is not
+    chosen at all (None, counted) while PICKs still are."""
+    from pgp_planner.learning.fetch_guide import CandidateChoice, CandidateChooser
+    from pgp_planner.pomcpow.rng import FastRng
+
+    start = scene_start()
+    pick = domain.sample_pick(start, FastRng(1), index=1)
+    assert pick is not None
+    held, _, _, _ = domain.step(start, pick, FastRng(0))
+    scored: list[np.ndarray] = []
+
+    def first(tokens: np.ndarray) -> np.ndarray:
+        scored.append(tokens)
+        return -np.arange(len(tokens), dtype=float)
+
+    unturned = CandidateChooser(domain, CandidateChoice(score_yaw=False))
+    place = unturned(first, held, FastRng(3))
+    assert place is not None and place.kind == "PLACE"
+    assert np.all(scored[0][:, 0] == 1.0) and np.all(scored[0][:, 7] == 0.0)
+    whole = CandidateChooser(domain)
+    scored.clear()
+    turned = whole(first, held, FastRng(3))
+    assert turned is not None and np.any(scored[0][:, 7] != 0.0)
+    assert place.place_dyaw == turned.place_dyaw  # the same draws, its own yaw kept
+    picks_only = CandidateChooser(domain, CandidateChoice(places=False))
+    assert picks_only(first, held, FastRng(3)) is None
+    assert picks_only.rejections == {"place_left_to_sampler": 1}
+    chosen = picks_only(first, start, FastRng(3))
+    assert chosen is not None and chosen.kind == PICK
+
+
 def test_cvae_log_likelihood_prefers_the_actions_it_was_trained_on() -> None:
     """The chooser's ranking: a CVAE fitted to actions near one point rates a candidate
     there above candidates far from it, for each of two conditions."""
