@@ -211,6 +211,19 @@ class FetchPrefixTable(PrefixTable):
                 node = out[r, k] = ids.setdefault(key, len(ids))
         return out
 
+    def action_nodes(self, samples: Samples) -> tuple[np.ndarray, np.ndarray]:
+        """(parent, choice) of (h, a) prefixes (samples of even length 2k >= 2): the tree
+        node of h_{k-1} and an id of its child a_k (SiblingPairSampler's groups)."""
+        if np.any(samples.length % 2) or np.any(samples.length < 2):
+            raise ValueError("action nodes are of prefixes that end with an action")
+        k = samples.length // 2
+        parent = self.node_ids[samples.row, k - 1]
+        actions = self.actions[samples.row, k - 1]
+        ids: dict[tuple[int, bytes], int] = {}
+        choice = np.array([ids.setdefault((int(p), a.tobytes()), len(ids))
+                           for p, a in zip(parent, actions, strict=True)], dtype=np.int64)
+        return parent, choice
+
     @functools.cached_property
     def sibling_actions(self) -> list[list[np.ndarray]]:
         """The distinct next actions tried at each tree node (node_ids)."""

@@ -75,6 +75,58 @@ class PairSampler:
         return Pairs(self.samples.subset(a), self.samples.subset(b), label)
 
 
+class SiblingPairSampler:
+    """Preference pairs of two (h, a) prefixes with one history h and different actions a:
+    the alternatives the search tried at one tree node, so a label says which action was
+    better in this very scene and belief. Random pairs (PairSampler) mostly compare
+    prefixes of different scenes and depths, which a value can rank by progress alone
+    (on fetching, Q~ of the data's pairs ranked 0.75 right but chose worse PICKs than the
+    random sampler, docs/fetch_learning.md).
+
+    parent[i] names sample i's history h (its tree node) and choice[i] its (h, a) node;
+    anchors are successful samples whose node has another action, partners any sample
+    of another action at the node (PGP) or a failed one (SF-PGP)."""
+
+    def __init__(self, samples: Samples, parent: np.ndarray, choice: np.ndarray,
+                 method: str) -> None:
+        if method not in ("pgp", "sf_pgp"):
+            raise ValueError("pairs are for 'pgp' or 'sf_pgp'")
+        self.samples, self.method, self._choice = samples, method, choice
+        allowed = np.ones(len(samples), dtype=bool) if method == "pgp" else ~samples.success
+        order = np.lexsort((choice, parent))
+        self._order = order[allowed[order]]
+        """Partner candidates, sorted by parent, then choice."""
+        parents, start = np.unique(parent[self._order], return_index=True)
+        end = np.append(start[1:], len(self._order)).astype(np.int64)
+        group = np.minimum(np.searchsorted(parents, parent), max(len(parents) - 1, 0))
+        found = (parents[group] == parent) if len(parents) else np.zeros(len(parent), bool)
+        low = choice[self._order[start[group]]] if len(parents) else choice
+        high = choice[self._order[end[group] - 1]] if len(parents) else choice
+        other = found & ((low != high) | (low != choice))
+        self.anchors = np.flatnonzero(samples.success & other)
+        """Successful samples whose node has a partner of another action."""
+        if not len(self.anchors):
+            raise ValueError("sibling pairs need a tree node with a successful action and "
+                             "another one")
+        self._start, self._end = start[group], end[group]
+
+    def sample(self, n: int, rng: np.random.Generator) -> Pairs:
+        """n pairs, the order shuffled so the label is 1 or 0 equally often."""
+        a = self.anchors[rng.integers(len(self.anchors), size=n)]
+        b = np.empty(n, dtype=np.int64)
+        for i, anchor in enumerate(a):
+            lo, hi = self._start[anchor], self._end[anchor]
+            while True:
+                partner = self._order[lo + rng.integers(hi - lo)]
+                if self._choice[partner] != self._choice[anchor]:
+                    break
+            b[i] = partner
+        swap = rng.random(n) < 0.5
+        a, b = np.where(swap, b, a), np.where(swap, a, b)
+        first, second = self.samples.subset(a), self.samples.subset(b)
+        return Pairs(first, second, pair_label(first, second, self.method))
+
+
 def draw_pairs(samples: Samples, anchors: np.ndarray, partners: np.ndarray, n: int,
                method: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray,
                                                                np.ndarray]:
@@ -84,10 +136,12 @@ def draw_pairs(samples: Samples, anchors: np.ndarray, partners: np.ndarray, n: i
     b = partners[rng.integers(len(partners), size=n)]
     swap = rng.random(n) < 0.5
     a, b = np.where(swap, b, a), np.where(swap, a, b)
-    first, second = samples.subset(a), samples.subset(b)
+    return a, b, pair_label(samples.subset(a), samples.subset(b), method)
+
+
+def pair_label(first: Samples, second: Samples, method: str) -> np.ndarray:
+    """P(first preferred) under the method's labels (PGP's ranking, SF-PGP's success)."""
     if method == "pgp":
-        label = preference_label(first.success, first.remaining, second.success,
-                                 second.remaining)
-    else:
-        label = success_label(first.success, second.success)
-    return a, b, label
+        return preference_label(first.success, first.remaining, second.success,
+                                second.remaining)
+    return success_label(first.success, second.success)

@@ -49,6 +49,12 @@ class Samples:
                        self.remaining[index])
 
 
+def join_samples(*parts: Samples) -> Samples:
+    """The samples of every part, in order."""
+    return Samples(*(np.concatenate([getattr(p, f) for p in parts])
+                     for f in ("row", "length", "success", "remaining")))
+
+
 class PrefixTable:
     """All trajectories of the first num_trees trees of a data directory."""
 

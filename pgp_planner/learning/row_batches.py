@@ -19,7 +19,7 @@ import torch
 from pgp_planner.learning.incremental import Extension, PrefixCache
 from pgp_planner.learning.labels import draw_pairs
 from pgp_planner.learning.models import ValueNetwork
-from pgp_planner.learning.prefixes import PrefixTable, Samples
+from pgp_planner.learning.prefixes import PrefixTable, Samples, join_samples
 from pgp_planner.learning.tokens import TokenBatch, from_arrays
 
 
@@ -49,8 +49,7 @@ def row_batch(table: PrefixTable, rows: np.ndarray, endings: tuple[str, ...]) ->
         per_row = table.lengths[rows] - table.starts[rows] - (ending == "action") + 1
         parts.append(samples)
         index.append(np.repeat(np.arange(len(rows)), per_row))
-    prefixes = Samples(*(np.concatenate([getattr(p, f) for p in parts])
-                         for f in ("row", "length", "success", "remaining")))
+    prefixes = join_samples(*parts)
     return RowBatch(batch, np.concatenate(index), prefixes.length - 1, prefixes)
 
 

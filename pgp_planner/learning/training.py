@@ -21,7 +21,7 @@ from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
 from pgp_planner.learning import hparams
-from pgp_planner.learning.labels import Pairs, PairSampler, return_to_go
+from pgp_planner.learning.labels import Pairs, PairSampler, SiblingPairSampler, return_to_go
 from pgp_planner.learning.losses import (
     bradley_terry,
     candidate_weights,
@@ -30,7 +30,7 @@ from pgp_planner.learning.losses import (
     weighted_cvae,
 )
 from pgp_planner.learning.models import PolicyConfig, PolicyNetwork, ValueConfig, ValueNetwork
-from pgp_planner.learning.prefixes import PrefixTable, Samples
+from pgp_planner.learning.prefixes import PrefixTable, Samples, join_samples
 from pgp_planner.learning.row_batches import (
     candidate_scores,
     decisions_in,
@@ -73,6 +73,11 @@ class TrainConfig:
     """Where a preference policy's candidates come from: "data" (random actions of the
     data) or "siblings" (fetching: the other actions the search tried at the same tree
     node first, so the weights compare alternatives in one scene)."""
+    sibling_pairs: float = 0.0
+    """Share of each preference value batch drawn as sibling pairs (fetching: two actions
+    the search tried at one tree node, labels.SiblingPairSampler), the rest random pairs
+    of the data; early stopping then scores the held-out pairs of both kinds in the same
+    shares. 0 is the paper's loss on random pairs."""
     rows_per_step: int = 64
     """Trajectories per value step when a causal vector encoder scores all their prefixes
     in one pass (learning/row_batches.py); batch_size is then the pairs (or regressed
@@ -181,9 +186,7 @@ def _training_samples(table: PrefixTable, method: str,
                       rows: np.ndarray) -> Samples:
     """Preference nets score both endings (one net is V~ and Q~); IGP's V~ only h."""
     endings = ("observation", "action") if method != "igp" else ("observation",)
-    parts = [table.samples(rows, e) for e in endings]
-    return Samples(*(np.concatenate([getattr(p, f) for p in parts])
-                     for f in ("row", "length", "success", "remaining")))
+    return join_samples(*(table.samples(rows, e) for e in endings))
 
 
 def train_value(table: PrefixTable, method: str, config: TrainConfig,
@@ -206,6 +209,10 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
     if settings.value_loss == "preference":
         sampler = PairSampler(train, method)
         val_pairs = PairSampler(val, method).sample(config.eval_size, eval_rng)
+        siblings = sibling_samplers(table, method, train_rows, val_rows, config)
+        val_siblings = None if siblings is None else siblings[1].sample(config.eval_size,
+                                                                        eval_rng)
+        n_siblings = round(config.sibling_pairs * config.batch_size)
 
         def step(rng: np.random.Generator) -> torch.Tensor:
             if by_rows:
@@ -215,13 +222,22 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
                 a, b, label = pairs_within(rows.prefixes, config.batch_size, method, rng)
                 return bradley_terry(scores[a], scores[b],
                                      torch.as_tensor(label, dtype=torch.float32))
-            pairs = sampler.sample(config.batch_size, rng)
+            pairs = sampler.sample(config.batch_size - n_siblings, rng)
+            if siblings is not None:
+                pairs = join_pairs(pairs, siblings[0].sample(n_siblings, rng))
             first, second = pair_scores(model, table, pairs)
             return bradley_terry(first, second, torch.as_tensor(pairs.label,
                                                                 dtype=torch.float32))
 
         def evaluate() -> dict[str, float]:
-            return pair_metrics(model, table, val_pairs)
+            metrics = pair_metrics(model, table, val_pairs)
+            if val_siblings is None:
+                return metrics
+            sibling = pair_metrics(model, table, val_siblings)
+            share = config.sibling_pairs
+            return {**metrics, "sibling_loss": sibling["loss"],
+                    "sibling_accuracy": sibling["pair_accuracy"],
+                    "score": (1 - share) * metrics["score"] + share * sibling["score"]}
     else:
         scale = model.config.output_scale
         val_set = val.subset(eval_rng.integers(len(val), size=min(config.eval_size, len(val))))
@@ -246,6 +262,31 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
                 mse = value_mse(model(table.batch(val_set)), targets(val_set)).item()
             return {"mse": mse, "score": -mse}
     return _fit(model, step, evaluate, config, log_dir, progress)
+
+
+def sibling_samplers(table: PrefixTable, method: str, train_rows: np.ndarray,
+                     val_rows: np.ndarray, config: TrainConfig
+                     ) -> tuple[SiblingPairSampler, SiblingPairSampler] | None:
+    """Sibling pair samplers of the (h, a) prefixes of the training and held-out rows, or
+    None when config.sibling_pairs is 0."""
+    if not 0.0 <= config.sibling_pairs <= 1.0:
+        raise ValueError("sibling_pairs must be in [0, 1]")
+    if config.sibling_pairs == 0.0:
+        return None
+    if not hasattr(table, "action_nodes"):
+        raise ValueError("sibling pairs need a table with tree nodes (fetching)")
+
+    def sampler(rows: np.ndarray) -> SiblingPairSampler:
+        samples = table.samples(rows, "action")
+        return SiblingPairSampler(samples, *table.action_nodes(samples), method)
+
+    return sampler(train_rows), sampler(val_rows)
+
+
+def join_pairs(a: Pairs, b: Pairs) -> Pairs:
+    """The pairs of a, then those of b."""
+    return Pairs(join_samples(a.first, b.first), join_samples(a.second, b.second),
+                 np.concatenate([a.label, b.label]))
 
 
 def _scores_rows(model: ValueNetwork | PolicyNetwork, table: PrefixTable) -> bool:

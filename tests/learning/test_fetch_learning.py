@@ -470,6 +470,52 @@ def test_a_preference_policy_trains_on_sibling_candidates(
                      policy_config, progress=False)
 
 
+def test_action_nodes_group_the_prefixes_that_share_a_history(
+        table: FetchPrefixTable) -> None:
+    """(h, a) prefixes with one parent share h token for token; one choice, also a."""
+    samples = table.samples(np.arange(len(table)), "action")
+    parent, choice = table.action_nodes(samples)
+    k = samples.length // 2
+    for i in range(len(samples)):
+        for j in range(i + 1, len(samples)):
+            if parent[i] != parent[j]:
+                continue
+            ri, rj = samples.row[i], samples.row[j]
+            assert k[i] == k[j]
+            np.testing.assert_array_equal(table.actions[ri, :k[i] - 1],
+                                          table.actions[rj, :k[j] - 1])
+            np.testing.assert_array_equal(table.pool[table.observation_rows[ri, :k[i]]],
+                                          table.pool[table.observation_rows[rj, :k[j]]])
+            same_action = np.array_equal(table.actions[ri, k[i] - 1],
+                                         table.actions[rj, k[j] - 1])
+            assert same_action == (choice[i] == choice[j])
+    assert len(set(parent.tolist())) < len(set(choice.tolist()))
+    with pytest.raises(ValueError, match="end with an action"):
+        table.action_nodes(table.samples(np.arange(len(table)), "observation"))
+
+
+def test_a_preference_value_trains_on_sibling_pairs(table: FetchPrefixTable) -> None:
+    """TrainConfig.sibling_pairs (train --sibling-pairs): a share of each batch compares two
+    actions of one node; early stopping reads both kinds of held-out pairs."""
+    doubled = FetchPrefixTable(*(np.concatenate([x, x]) for x in (
+        table.observation_rows, table.actions)), table.pool,
+        *(np.concatenate([x, x]) for x in (table.lengths, table.starts, table.success)),
+        table.manifest)  # two copies: a success on both sides of the held-out split
+    value_config, _ = fetch_network_configs(TINY)
+    config = TrainConfig(steps=3, batch_size=8, learning_rate=1e-3, eval_every=1,
+                         patience=10, eval_size=16, optimizer="adam", sibling_pairs=0.5,
+                         held_out=0.5)
+    result = train_value(doubled, "pgp", config, value_config, progress=False)
+    assert result.steps_run == 3
+    metrics = result.best_metrics
+    assert 0.0 <= metrics["sibling_accuracy"] <= 1.0
+    assert metrics["score"] == pytest.approx(
+        0.5 * metrics["pair_accuracy"] + 0.5 * metrics["sibling_accuracy"])
+    with pytest.raises(ValueError, match="sibling_pairs"):
+        train_value(doubled, "pgp", replace(config, sibling_pairs=1.5), value_config,
+                    progress=False)
+
+
 def test_an_evaluation_episode_can_mix_rollouts_into_the_leaf_values(
         networks: tuple[ValueNetwork, PolicyNetwork]) -> None:
     """FetchEvalJob.rollout_mix (evaluate_fetch --rollout-mix, as the demo graph plans):

@@ -7,6 +7,7 @@ import pytest
 
 from pgp_planner.learning.labels import (
     PairSampler,
+    SiblingPairSampler,
     preference_label,
     return_to_go,
     success_label,
@@ -83,6 +84,30 @@ def test_pair_samplers_draw_the_right_kinds_of_pairs() -> None:
     np.testing.assert_array_equal(sf.label, sf.first.success.astype(float))
     with pytest.raises(ValueError):
         PairSampler(samples.subset(np.flatnonzero(~samples.success)), "pgp")
+
+
+def test_sibling_pairs_compare_two_actions_tried_at_one_node() -> None:
+    """Every sibling pair shares its history's node and differs in its action; a success
+    is in every PGP pair, SF-PGP's partners fail; nodes with one action give no anchor."""
+    from pgp_planner.learning.prefixes import Samples
+
+    parent = np.array([0, 0, 0, 0, 1, 1, 2, 2])
+    choice = np.array([0, 0, 1, 2, 3, 3, 4, 5])
+    success = np.array([True, False, False, True, True, False, False, False])
+    samples = Samples(np.arange(8), np.full(8, 2), success, np.arange(8) % 3 + 1)
+    rng = np.random.default_rng(0)
+    sampler = SiblingPairSampler(samples, parent, choice, "pgp")
+    np.testing.assert_array_equal(sampler.anchors, [0, 3])  # node 1 holds one action
+    pairs = sampler.sample(400, rng)
+    first, second = pairs.first.row, pairs.second.row
+    assert (parent[first] == parent[second]).all() and (choice[first] != choice[second]).all()
+    assert (pairs.first.success | pairs.second.success).all()
+    assert abs((pairs.label == 1).mean() - (pairs.label == 0).mean()) < 0.1
+    sf = SiblingPairSampler(samples, parent, choice, "sf_pgp").sample(200, rng)
+    assert (sf.first.success != sf.second.success).all()
+    np.testing.assert_array_equal(sf.label, sf.first.success.astype(float))
+    with pytest.raises(ValueError, match="sibling"):
+        SiblingPairSampler(samples, parent, np.zeros(8, dtype=int), "pgp")
 
 
 def test_interleave_and_collate() -> None:
