@@ -9,12 +9,14 @@ from pgp_planner.plan_request import METHODS, ModelUnavailableError, UnknownMeth
 from pgp_world.config import CameraConfig
 
 PROPOSAL_READINGS = ("literal", "projected", "candidates", "position_candidates",
-                     "pick_candidates", "q_candidates")
+                     "pick_candidates", "q_candidates", "sampled_candidates",
+                     "sampled_q_candidates")
 """How a guided search proposes on the fetching domain: the policy's tokens as they are,
 its tokens moved onto realisable actions (fetch_guide.TokenProjection), or the best of
 the random sampler's feasible candidates (fetch_guide.CandidateChooser) by the policy's
 likelihood (of the whole token; of a PLACE's release point, not its yaw; of PICKs only,
-PLACEs left to the sampler) or by the value's Q~."""
+PLACEs left to the sampler) or by the value's Q~; the best one, or ("sampled_") one drawn
+with probabilities softmax(score)."""
 
 
 @dataclass(frozen=True)

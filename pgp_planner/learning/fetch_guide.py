@@ -209,6 +209,11 @@ class CandidateChoice:
     places: bool = True
     """False: only PICKs are chosen; a PLACE proposal falls back to the random sampler
     (counted: place_left_to_sampler)."""
+    temperature: float | None = None
+    """None: the best-scored candidates are tried first (argmax); else they are tried in
+    an order drawn with probabilities softmax(score / temperature), without replacement
+    (sampling-importance-resampling of the sampler's candidates, as the preference
+    policy's targets weight them), so a node's proposals keep the sampler's spread."""
 
 
 class CandidateChooser:
@@ -242,7 +247,7 @@ class CandidateChooser:
         scores = score(np.stack([
             pick_token(*c[1:]) if pick else
             place_token(c[0], c[1] if self.choice.score_yaw else 0.0) for c in drawn]))
-        for k in np.argsort(-scores, kind="stable")[:self.choice.motions]:
+        for k in self._order(np.asarray(scores, dtype=np.float64), rng):
             seed = int(rng.random() * 2**31)
             if pick:
                 index, point, normal = drawn[k]
@@ -255,6 +260,16 @@ class CandidateChooser:
                 return action
         self.rejections["no_motion"] += 1
         return None
+
+    def _order(self, scores: np.ndarray, rng: FastRng) -> np.ndarray:
+        """The candidates whose motions are tried, in order (at most choice.motions)."""
+        if self.choice.temperature is None:
+            return np.argsort(-scores, kind="stable")[:self.choice.motions]
+        # Gumbel-top-k: an ordering drawn by softmax(score / T) without replacement
+        uniform = np.array([rng.random() for _ in scores])
+        gumbel = -np.log(-np.log(np.clip(uniform, 1e-12, 1.0 - 1e-12)))
+        keys = scores / self.choice.temperature + gumbel
+        return np.argsort(-keys, kind="stable")[:self.choice.motions]
 
     def _draw(self, state: FetchState, rng: FastRng, pick: bool) -> tuple | None:
         """One candidate by a fresh run of the sampler's tests (None: none passed)."""
@@ -308,14 +323,15 @@ def fetch_guide(domain: FetchDomain, value: ValueNetwork, policy: PolicyNetwork 
     if reading not in PROPOSAL_READINGS:
         raise ValueError(f"reading must be one of {PROPOSAL_READINGS}, not {reading!r}")
     chooser = (CandidateChooser(domain, CandidateChoice(
-        score_yaw=reading != "position_candidates", places=reading != "pick_candidates"))
+        score_yaw=reading != "position_candidates", places=reading != "pick_candidates",
+        temperature=1.0 if reading.startswith("sampled_") else None))
         if reading.endswith("candidates") else None)
     realiser = (None if chooser is not None else
                 FetchTokenRealiser(domain, TokenProjection(enabled=reading == "projected")))
     return NetworkGuide(value, policy, random_proposal=RandomProposal(domain),
                         batcher=history_batch, realise=realiser,
                         prior_fraction=prior_fraction, choose=chooser,
-                        choose_by="value" if reading == "q_candidates" else "policy",
+                        choose_by="value" if reading.endswith("q_candidates") else "policy",
                         candidate_batcher=candidates_batch)
 
 

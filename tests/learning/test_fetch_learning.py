@@ -370,6 +370,37 @@ def test_a_chooser_can_score_places_without_their_yaw_or_leave_places_to_the_sam
     assert chosen is not None and chosen.kind == PICK
 
 
+def test_a_sampling_chooser_draws_candidates_by_their_softmax_weights(
+        domain: FetchDomain) -> None:
+    """Readings "sampled_candidates" / "sampled_q_candidates": with a temperature the
+    chooser tries candidates in an order drawn by softmax(score / T), so equal scores give
+    varied proposals and one far higher score is always taken."""
+    from pgp_planner.learning.fetch_guide import CandidateChoice, CandidateChooser
+    from pgp_planner.pomcpow.rng import FastRng
+
+    start = scene_start()
+    chooser = CandidateChooser(domain, CandidateChoice(temperature=1.0))
+    tried: list[np.ndarray] = []
+
+    def flat(tokens: np.ndarray) -> np.ndarray:
+        tried.append(tokens)
+        return np.zeros(len(tokens))
+
+    def favourite(tokens: np.ndarray) -> np.ndarray:
+        tried.append(tokens)
+        return np.where(np.arange(len(tokens)) == 3, 50.0, 0.0)
+
+    def position(action, tokens: np.ndarray) -> int:
+        return int(np.argmin(np.linalg.norm(tokens[:, 1:4] - action.contact_point, axis=1)))
+
+    flat_picks = [chooser(flat, start, FastRng(seed)) for seed in range(12)]
+    assert all(a is not None and a.kind == PICK for a in flat_picks)
+    assert len({position(a, t) for a, t in zip(flat_picks, tried, strict=True)}) > 2
+    tried.clear()
+    sure = [chooser(favourite, start, FastRng(seed)) for seed in range(6)]
+    assert {position(a, t) for a, t in zip(sure, tried, strict=True)} <= {3}
+
+
 def test_cvae_log_likelihood_prefers_the_actions_it_was_trained_on() -> None:
     """The chooser's ranking: a CVAE fitted to actions near one point rates a candidate
     there above candidates far from it, for each of two conditions."""
