@@ -17,8 +17,10 @@ it); the realiser counts why.
 Or the other way round (readings "candidates" and "q_candidates", CandidateChooser): the
 random sampler's own contact / release tests draw K candidates that the robot can use,
 the policy ranks them by its likelihood (or the value by Q~(h, a)), and the best with a
-motion is proposed; the networks and their losses are unchanged, only where they are
-read.
+motion is proposed, or ("sampled_" readings) one drawn by softmax of the scores, which
+keeps the sampler's spread (on the 64 test scenes the drawn reading fetched 40/64, the
+argmax 10/64, docs/fetch_learning.md); the networks and their losses are unchanged, only
+where they are read.
 """
 
 from __future__ import annotations
