@@ -317,6 +317,17 @@ def load_fetch_networks(model_dir: Path) -> tuple[ValueNetwork, PolicyNetwork]:
     return value, policy
 
 
+CANDIDATE_READINGS: dict[str, tuple[str, CandidateChoice]] = {
+    "candidates": ("policy", CandidateChoice()),
+    "position_candidates": ("policy", CandidateChoice(score_yaw=False)),
+    "pick_candidates": ("policy", CandidateChoice(places=False)),
+    "q_candidates": ("value", CandidateChoice()),
+    "sampled_candidates": ("policy", CandidateChoice(temperature=1.0)),
+    "sampled_q_candidates": ("value", CandidateChoice(temperature=1.0)),
+}
+"""The readings that choose among sampler candidates: (scorer, how they are chosen)."""
+
+
 def fetch_guide(domain: FetchDomain, value: ValueNetwork, policy: PolicyNetwork | None,
                 prior_fraction: float = 0.0, reading: str = "literal") -> NetworkGuide:
     """V~ at new leaves and the policy as the proposal (mixed with the domain's random
@@ -324,16 +335,14 @@ def fetch_guide(domain: FetchDomain, value: ValueNetwork, policy: PolicyNetwork 
     world."""
     if reading not in PROPOSAL_READINGS:
         raise ValueError(f"reading must be one of {PROPOSAL_READINGS}, not {reading!r}")
-    chooser = (CandidateChooser(domain, CandidateChoice(
-        score_yaw=reading != "position_candidates", places=reading != "pick_candidates",
-        temperature=1.0 if reading.startswith("sampled_") else None))
-        if reading.endswith("candidates") else None)
+    choice = CANDIDATE_READINGS.get(reading)
+    chooser = None if choice is None else CandidateChooser(domain, choice[1])
     realiser = (None if chooser is not None else
                 FetchTokenRealiser(domain, TokenProjection(enabled=reading == "projected")))
     return NetworkGuide(value, policy, random_proposal=RandomProposal(domain),
                         batcher=history_batch, realise=realiser,
                         prior_fraction=prior_fraction, choose=chooser,
-                        choose_by="value" if reading.endswith("q_candidates") else "policy",
+                        choose_by="policy" if choice is None else choice[0],
                         candidate_batcher=candidates_batch)
 
 

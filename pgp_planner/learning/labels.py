@@ -96,13 +96,14 @@ class SiblingPairSampler:
         order = np.lexsort((choice, parent))
         self._order = order[allowed[order]]
         """Partner candidates, sorted by parent, then choice."""
+        if not len(self._order):
+            raise ValueError("sibling pairs need partners (failed prefixes for sf_pgp)")
         parents, start = np.unique(parent[self._order], return_index=True)
         end = np.append(start[1:], len(self._order)).astype(np.int64)
-        group = np.minimum(np.searchsorted(parents, parent), max(len(parents) - 1, 0))
-        found = (parents[group] == parent) if len(parents) else np.zeros(len(parent), bool)
-        low = choice[self._order[start[group]]] if len(parents) else choice
-        high = choice[self._order[end[group] - 1]] if len(parents) else choice
-        other = found & ((low != high) | (low != choice))
+        group = np.minimum(np.searchsorted(parents, parent), len(parents) - 1)
+        low = choice[self._order[start[group]]]  # the group's smallest and largest choice
+        high = choice[self._order[end[group] - 1]]
+        other = (parents[group] == parent) & ((low != high) | (low != choice))
         self.anchors = np.flatnonzero(samples.success & other)
         """Successful samples whose node has a partner of another action."""
         if not len(self.anchors):

@@ -7,8 +7,7 @@ from collections.abc import Iterator
 import pytest
 
 from pgp_fetch import FetchDomain, FetchState
-from pgp_fetch.scene import state_from_world
-from pgp_world import World
+from tests.scenes import true_start as scene_true_start
 
 SCENE_SEED = 3
 """known_classes seed 3: the target sits behind the two boxes, reachable from above."""
@@ -24,9 +23,5 @@ def domain() -> Iterator[FetchDomain]:
 @pytest.fixture(scope="module")
 def true_start() -> FetchState:
     """The true start state of the scene (ground truth, for tests only)."""
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    state = state_from_world(world)
-    world.close()
-    return state
+    return scene_true_start("known_classes", SCENE_SEED)
 

@@ -29,6 +29,7 @@ from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_planner.service import FetchPlanner, PlannerConfig
 from pgp_planner.tree_data.fetch import collect_fetch_trees
 from tests.learning.helpers import single_threaded
+from tests.scenes import true_start
 
 TINY = fetch_encoder_config(width=16, layers=1, heads=2, feedforward=32, dropout=0.0,
                             image_channels=(4, 4, 4, 4))
@@ -66,14 +67,7 @@ def networks(table: FetchPrefixTable) -> tuple[ValueNetwork, PolicyNetwork]:
 
 def scene_start() -> FetchState:
     """The true state of known_classes scene SCENE_SEED."""
-    from pgp_fetch.scene import state_from_world
-    from pgp_world import World
-
-    world = World()
-    world.reset("known_classes", SCENE_SEED)
-    start = state_from_world(world)
-    world.close()
-    return start
+    return true_start("known_classes", SCENE_SEED)
 
 
 def scene_belief(domain: FetchDomain, start: FetchState) -> ParticleBelief:
@@ -457,6 +451,9 @@ def test_a_candidates_guide_counts_proposals_and_falls_back_without_a_candidate(
     assert proposal_rejections(guide) == {"no_candidate": guide.fallbacks}
     with pytest.raises(ValueError, match="reading"):
         fetch_guide(domain, *networks, reading="decoded")
+    from pgp_planner.learning.fetch_guide import CANDIDATE_READINGS
+    from pgp_planner.planner_config import PROPOSAL_READINGS
+    assert set(CANDIDATE_READINGS) == set(PROPOSAL_READINGS) - {"literal", "projected"}
 
 
 def test_sibling_candidates_are_the_other_actions_tried_at_the_same_tree_node(
