@@ -228,5 +228,4 @@ class FetchDomain:
 
 
 def _with_cloud(state: FetchState, observation: FetchObservation) -> FetchState:
-    return FetchState(state.objects, state.held, state.joints, state.failed, state.succeeded,
-                      observation.cloud)
+    return dataclasses.replace(state, cloud=observation.cloud)

@@ -21,7 +21,7 @@ import numpy as np
 from pgp_fetch.config import FetchConfig
 from pgp_fetch.sampling import nearby_ik
 from pgp_fetch.scene import object_pose, object_speeds
-from pgp_fetch.types import PICK, PLACE, FetchAction, FetchState
+from pgp_fetch.types import PICK, PLACE, FetchAction, FetchState, ObjectPose
 from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, support_height
 from pgp_world.motion import densify
 from pgp_world.world import World
@@ -31,7 +31,8 @@ _SETTLE_CHECK_EVERY = 10
 
 def failed_state(state: FetchState) -> FetchState:
     """state marked as an (infeasible-action) failure."""
-    return FetchState(state.objects, state.held, state.joints, failed=True)
+    return FetchState(state.objects, state.held, state.joints, failed=True,
+                      failure="inapplicable action")
 
 
 def applicable(state: FetchState, action: FetchAction) -> bool:
@@ -179,21 +180,29 @@ def execute(world: World, state: FetchState, action: FetchAction,
 def read_state(world: World, template: FetchState, config: FetchConfig) -> FetchState:
     """The world's current state (classes from template) with its terminal flags."""
     grasp = world.ground_truth().held_object
-    objects, failed = [], False
+    objects, failures = [], []
     world_config = world.config
     for i, o in enumerate(template.objects):
         pose, tilt = object_pose(world, i, o)
         objects.append(pose)
-        fallen = pose.position[2] < world_config.fallen_height
-        failed = failed or fallen or (tilt > config.topple_angle and i != grasp)
+        if pose.position[2] < world_config.fallen_height:
+            failures.append(f"fallen: {_role(o)}")
+        elif tilt > config.topple_angle and i != grasp:
+            failures.append(f"toppled: {_role(o)}")
     resting = [
         i for i, o in enumerate(objects)
         if i != grasp and _on_goal(o.position, float(o.size[2]), world_config.goal_tolerance)
     ]
-    failed = failed or any(not objects[i].is_target for i in resting)
-    succeeded = not failed and any(objects[i].is_target for i in resting)
-    return FetchState(tuple(objects), grasp, world.joint_positions(), bool(failed),
-                      bool(succeeded))
+    failures += [f"non-target on goal: {_role(objects[i])}"
+                 for i in resting if not objects[i].is_target]
+    succeeded = not failures and any(objects[i].is_target for i in resting)
+    return FetchState(tuple(objects), grasp, world.joint_positions(), bool(failures),
+                      succeeded, failure="; ".join(failures))
+
+
+def _role(pose: ObjectPose) -> str:
+    """An object as a failure cause names it: its class, and whether it is the target."""
+    return f"{pose.class_name} (target)" if pose.is_target else pose.class_name
 
 
 def _on_goal(position: np.ndarray, height: float, tolerance: float) -> bool:

@@ -47,6 +47,10 @@ class FetchState:
     cloud: np.ndarray | None = field(default=None, repr=False)
     """(m, 4) downsampled object point cloud the camera sees in this state (x, y, z, target
     label), cached when the state is rendered; None until then."""
+    failure: str = ""
+    """Why a failed state failed ("fallen: <class>", "toppled: <class>", "non-target on
+    goal: <class>", "inapplicable action"); empty otherwise. Evaluations report it, since
+    a planner can only be improved on failures it can see."""
 
     @property
     def terminal(self) -> bool:

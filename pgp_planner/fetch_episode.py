@@ -18,8 +18,8 @@ from pgp_fetch.config import FetchConfig
 from pgp_fetch.domain import FetchDomain
 from pgp_fetch.observation import render_observation
 from pgp_fetch.scene import state_from_world
-from pgp_fetch.transition import applicable, execute
-from pgp_fetch.types import FetchAction, FetchObservation, FetchState
+from pgp_fetch.transition import applicable, execute, failed_state
+from pgp_fetch.types import PICK, FetchAction, FetchObservation, FetchState
 from pgp_planner.episode import SearchCallback, step_seed
 from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_planner.pomcpow.errors import ParticleDeprivationError
@@ -54,8 +54,7 @@ class Environment:
         if applicable(self.state, action):
             self.state = execute(self.world, self.state, action, self.config)
         else:
-            self.state = FetchState(self.state.objects, self.state.held, self.state.joints,
-                                    failed=True)
+            self.state = failed_state(self.state)
         return self.observe(), self.state
 
     def close(self) -> None:
@@ -76,6 +75,10 @@ class FetchEpisode:
     belief_lost: bool = False
     """The filter left no live particle (every one predicted a terminal state the true
     world did not reach), so the planner could not go on: the episode ends unsuccessful."""
+    failure: str = ""
+    """The true world's FetchState.failure when the episode ended in a failure."""
+    empty_picks: int = 0
+    """Executed PICKs after which the cup held nothing (a wasted step)."""
 
     @property
     def steps(self) -> int:
@@ -120,8 +123,10 @@ def run_fetch_episode(seed: int, options: POMCPOWOptions, *, n_particles: int = 
             history = history.extended([result.action], [observation])
             episode.history = history
             episode.rewards.append(domain.reward(before, result.action, state))
+            episode.empty_picks += result.action.kind == PICK and state.held < 0
             if state.terminal:
                 episode.success, episode.failed = state.succeeded, state.failed
+                episode.failure = state.failure
                 break
             update = belief_filter.update(belief, result.action, observation, rng)
             belief = update.belief

@@ -32,6 +32,7 @@ from pgp_planner.evaluation_backends import BACKENDS, run_jobs
 from pgp_planner.learning import hparams
 from pgp_planner.learning.fetch_eval import (
     FetchEvalJob,
+    failure_kinds,
     merge_rows,
     run_fetch_eval_episode,
     summary_row,
@@ -106,6 +107,8 @@ def main(argv: list[str] | None = None) -> None:
         "no_feasible_action": sum("no_feasible_action" in r for r in rows),
         "no_belief": sum("no_belief" in r for r in rows),
         "belief_lost": sum(bool(r.get("belief_lost")) for r in rows),
+        "failures": failure_kinds(rows),
+        "empty_picks": sum(int(r.get("empty_picks", 0)) for r in rows),
         "policy_proposals": proposed,
         "fallbacks": fallbacks,
         "fallback_rate": fallbacks / proposed if proposed else None,

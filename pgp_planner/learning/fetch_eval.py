@@ -25,7 +25,7 @@ import numpy as np
 
 from pgp_fetch import FetchConfig, FetchDomain
 from pgp_fetch.belief import BeliefGenerationError
-from pgp_planner.fetch_episode import run_fetch_episode
+from pgp_planner.fetch_episode import FetchEpisode, run_fetch_episode
 from pgp_planner.learning.experiment import outcome_cells, read_csv, write_csv
 from pgp_planner.learning.fetch_guide import GoalPlaceFirst, fetch_guide, proposal_rejections
 from pgp_planner.learning.guide import NetworkGuide
@@ -91,11 +91,37 @@ def run_fetch_eval_episode(job: FetchEvalJob) -> dict[str, object]:
                 "no_belief": str(error)}
     return {"seed": job.seed, "success": bool(episode.success),
             "failed": bool(episode.failed), "belief_lost": bool(episode.belief_lost),
+            "failure": _failure(episode), "empty_picks": episode.empty_picks,
             "steps": episode.steps, "return": float(sum(episode.rewards)),
             "actions": [np.asarray(a, dtype=float).tolist() for a in episode.history.actions],
             "planning_s": float(np.sum(episode.planning_times)),
             "planning_s_per_call": float(np.mean(episode.planning_times)),
             **_guide_counts(guides)}
+
+
+def _failure(episode: FetchEpisode) -> str:
+    """Why an unsuccessful episode ended: the true world's failure cause, "belief lost",
+    or "horizon" (steps ran out); empty for a success."""
+    if episode.success:
+        return ""
+    if episode.failed:
+        return episode.failure
+    return "belief lost" if episode.belief_lost else "horizon"
+
+
+def failure_kinds(rows: list[dict[str, object]]) -> dict[str, int]:
+    """How many episodes ended for each kind of cause (the part of a cause before ':',
+    each episode counted once per kind; "no feasible action" and "no belief" included)."""
+    kinds: Counter[str] = Counter()
+    for row in rows:
+        if row.get("no_feasible_action"):
+            kinds["no feasible action"] += 1
+        elif row.get("no_belief"):
+            kinds["no belief"] += 1
+        elif row.get("failure"):
+            kinds.update({cause.split(":")[0].strip()
+                          for cause in str(row["failure"]).split(";")})
+    return dict(kinds)
 
 
 def _guide_counts(guides: list[NetworkGuide]) -> dict[str, object]:

@@ -32,7 +32,8 @@ def test_unguided_episode_fetches_the_hidden_target() -> None:
     config = FetchConfig()
     episode = run_fetch_episode(1, config.search_options(num_simulations=8),
                                 n_particles=10, config=config)
-    assert episode.success and not episode.failed
+    assert episode.success and not episode.failed and episode.failure == ""
+    assert 0 <= episode.empty_picks < episode.steps
     assert episode.rewards[-1] == config.success_reward
     assert all(r == config.step_reward for r in episode.rewards[:-1])
     assert episode.steps <= config.horizon

@@ -43,6 +43,7 @@ def test_dragging_through_an_occluder_knocks_it_over(domain: FetchDomain,
     before = true_start.objects[1].position
     after, _, reward, terminal = domain.step(true_start, action, FastRng(0))
     assert terminal and after.failed and not after.succeeded
+    assert after.failure.startswith(("toppled: ", "fallen: "))  # the evaluation's cause
     assert reward == domain.config.failure_reward
     assert np.linalg.norm(after.objects[1].position[:2] - before[:2]) > 0.05
 
@@ -62,7 +63,7 @@ def test_pick_then_place_at_the_goal_succeeds(true_start: FetchState) -> None:
         place = domain.sample_action(held, rng)
         assert place is not None and place.kind == PLACE
         done, observation, reward, terminal = domain.step(held, place, rng)
-        assert terminal and done.succeeded and not done.failed
+        assert terminal and done.succeeded and not done.failed and done.failure == ""
         assert reward == domain.config.success_reward and not observation.grasp_contact
         assert done.held == -1
         assert np.allclose(done.objects[0].position[:2], place.place_position[:2], atol=0.01)
@@ -76,6 +77,7 @@ def test_pick_then_place_at_the_goal_succeeds(true_start: FetchState) -> None:
         assert place_box is not None
         dropped, _, reward, terminal = domain.step(held_box, place_box, rng)
         assert terminal and dropped.failed and reward == domain.config.failure_reward
+        assert dropped.failure == f"non-target on goal: {true_start.objects[1].class_name}"
     finally:
         domain.close()
 
@@ -87,6 +89,7 @@ def test_inapplicable_actions_fail_and_states_round_trip(domain: FetchDomain,
     held, *_ = domain.step(true_start, pick, rng)
     again, _, reward, terminal = domain.step(held, pick, rng)  # PICK while holding
     assert terminal and again.failed and reward == domain.config.failure_reward
+    assert again.failure == "inapplicable action"
     place = domain.sample_action(held, rng)
     _, _, reward, terminal = domain.step(true_start, place, rng)  # PLACE holding nothing
     assert terminal and reward == domain.config.failure_reward

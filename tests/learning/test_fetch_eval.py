@@ -17,6 +17,7 @@ from pgp_fetch.types import FetchState, ObjectPose
 from pgp_planner.cli import fetch_eval_table
 from pgp_planner.learning.experiment import read_csv, write_csv
 from pgp_planner.learning.fetch_data import candidates_batch
+from pgp_planner.learning.fetch_eval import failure_kinds
 from pgp_planner.learning.fetch_guide import load_fetch_networks
 from pgp_planner.learning.fetch_value_map import (
     occluder,
@@ -220,3 +221,14 @@ def test_a_scene_without_an_initial_belief_is_a_failed_row_not_a_lost_batch() ->
     assert "no hidden target pose" in row["no_belief"]
     with pytest.warns(UserWarning, match="episode 7 gives no trees"):
         assert fetch_episode_trees(7, options, 2, config, "unknown_classes") == []
+
+
+def test_failure_kinds_count_each_episode_once_per_kind_of_cause() -> None:
+    rows = [{"success": True, "failure": ""},
+            {"success": False, "failure": "toppled: box; toppled: box (target)"},
+            {"success": False, "failure": "fallen: box; non-target on goal: box"},
+            {"success": False, "failure": "horizon"},
+            {"success": False, "no_feasible_action": True},
+            {"success": False, "no_belief": "no particle passed"}]
+    assert failure_kinds(rows) == {"toppled": 1, "fallen": 1, "non-target on goal": 1,
+                                   "horizon": 1, "no feasible action": 1, "no belief": 1}

@@ -56,11 +56,12 @@ def test_evaluate_fetch_on_ray_gives_the_local_episodes(local_ray: None,
     assert [e["seed"] for e in episodes] == [1000, 1001]
     assert all(e["actions"] and e["policy_proposals"] > 0 for e in episodes)
     for mine, theirs in zip(without_timing(remote), episodes, strict=True):
-        for field in ("success", "failed", "belief_lost", "steps", "return", "actions",
-                      "policy_proposals", "fallbacks", "rejections"):
+        for field in ("success", "failed", "belief_lost", "failure", "empty_picks", "steps",
+                      "return", "actions", "policy_proposals", "fallbacks", "rejections"):
             assert mine[field] == theirs[field], (theirs["seed"], field)
         assert mine == theirs
-    for key in ("success_rate", "policy_proposals", "fallbacks", "rejections"):
+    for key in ("success_rate", "policy_proposals", "fallbacks", "rejections", "failures",
+                "empty_picks"):
         assert remote[key] == local[key]
 
 
