@@ -48,6 +48,7 @@ from pgp_belief.held_pose import (
 from pgp_belief.hypotheses import ObjectEvidence
 from pgp_belief.observation import CloudConfig, foreground_cloud
 from pgp_fetch import PICK, FetchAction, FetchState, read_state, role_chamfer
+from pgp_fetch.belief import grasped
 from pgp_perception.classes import CLASSES, scenario_classes
 from pgp_perception.geometry import CameraModel
 from pgp_planner.pomcpow.rng import FastRng
@@ -288,7 +289,7 @@ class ParticleFilter:
                     not 0 <= action.object_index < len(moved[0].objects):
                 return []
             seen_at = moved[0].objects[action.object_index].position
-            moved, logs, agree = [self._grasped(moved[0], action.object_index)], \
+            moved, logs, agree = [grasped(self.domain, moved[0], action.object_index)], \
                 np.zeros(1), [0]
         best = moved[max(agree, key=lambda i: logs[i])] if agree else moved[0]
         if agree and best.held >= 0:
@@ -364,14 +365,6 @@ class ParticleFilter:
             return states
         return [with_held_pose(s, fit.pose) if s.held >= 0 and s.objects[s.held].is_target
                 else s for s in states]
-
-    def _grasped(self, state: FetchState, index: int) -> FetchState:
-        """state with object index hanging on the cup at the state's joints."""
-        tip = self.domain.world.tool_pose(state.joints)[0]
-        o = state.objects[index]
-        lifted = dataclasses.replace(o, position=tip - np.array([0.0, 0.0, o.size[2] / 2]))
-        objects = tuple(lifted if i == index else other for i, other in enumerate(state.objects))
-        return FetchState(objects, index, state.joints)
 
     def _on_goal(self, position: np.ndarray) -> bool:
         tolerance = self.domain.world.config.goal_tolerance

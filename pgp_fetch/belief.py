@@ -12,6 +12,7 @@ the best explaining particles instead of emptying the belief.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -20,7 +21,7 @@ import pybullet as p
 
 from pgp_fetch.domain import FetchDomain
 from pgp_fetch.observation import log_likelihood
-from pgp_fetch.types import FetchAction, FetchObservation, FetchState, ObjectPose
+from pgp_fetch.types import PICK, FetchAction, FetchObservation, FetchState, ObjectPose
 from pgp_planner.episode import BeliefUpdate
 from pgp_planner.pomcpow.domain import ParticleBelief
 from pgp_planner.pomcpow.rng import FastRng
@@ -53,18 +54,20 @@ def _random_target(rng: np.random.Generator, scenario: str) -> ObjectPose:
     return ObjectPose(target.name, True, position, yaw, size)
 
 
-def _target_clear(domain: FetchDomain, clearance: float) -> bool:
-    """Target (index 0) clear of everything by `clearance`; the others do not overlap."""
+def _target_clear(domain: FetchDomain, clearance: float, index: int = 0) -> bool:
+    """The shown scene's target (object index) clear of everything by `clearance`; the
+    others do not overlap."""
     world, client = domain.world, domain.world.client
-    bodies = world.object_ids
+    target, *others = [world.object_ids[index],
+                       *(b for i, b in enumerate(world.object_ids) if i != index)]
     fixtures = world.fixtures
     statics = [*fixtures.walls.values(), fixtures.shelves["top"]]
-    if any(p.getClosestPoints(bodies[0], other, clearance, physicsClientId=client)
-           for other in [*bodies[1:], *statics]):
+    if any(p.getClosestPoints(target, other, clearance, physicsClientId=client)
+           for other in [*others, *statics]):
         return False
     return not any(
         p.getClosestPoints(a, b, 0.0, physicsClientId=client)
-        for i, a in enumerate(bodies[1:]) for b in bodies[i + 2:]
+        for i, a in enumerate(others) for b in others[i + 1:]
     )
 
 
@@ -106,8 +109,25 @@ def initial_belief(scenario: str, observed: Sequence[ObjectPose], n_particles: i
     return ParticleBelief(particles)
 
 
+def grasped(domain: FetchDomain, state: FetchState, index: int) -> FetchState:
+    """state with object index hanging on the cup at the state's joints (the pose a
+    grasp no particle expected is given: under the cup, as the PICK reached it)."""
+    tip = domain.world.tool_pose(state.joints)[0]
+    o = state.objects[index]
+    lifted = dataclasses.replace(o, position=tip - np.array([0.0, 0.0, o.size[2] / 2]))
+    objects = tuple(lifted if i == index else other for i, other in enumerate(state.objects))
+    return FetchState(objects, index, state.joints)
+
+
 class FetchFilter:
-    """Propagate with the executed action, weight by Z(o | s') (log space), resample."""
+    """Propagate with the executed action, weight by Z(o | s') (log space), resample.
+
+    When the grasp bit rules out every particle, the particles are repaired to agree with
+    it, as pgp_belief's filter does on the robot: after a PICK that found nothing, the
+    objects stayed where they were and a PICKed hidden target is redrawn where the same
+    PICK misses it; after a grasp no particle expected, the PICKed object hangs on the cup.
+    Kept contradicting, the belief held an object the cup did not, and the next plan was
+    a PLACE of nothing (the failure of 13 of 64 validation episodes before this repair)."""
 
     def __init__(self, domain: FetchDomain) -> None:
         self.domain = domain
@@ -115,8 +135,9 @@ class FetchFilter:
     def update(self, belief: ParticleBelief, action: FetchAction,
                observation: FetchObservation, rng: np.random.Generator) -> BeliefUpdate:
         """The posterior after action and observation. Terminal particles get no weight
-        (the episode went on); if the grasp bit rules out every particle, the propagated
-        set is kept uniform and counted as reinvigorated (deprivation)."""
+        (the episode went on); particles are repaired when the grasp bit rules out every
+        one (counted as reinvigorated); if nothing explains the observation even then, the
+        propagated set is kept uniform (deprivation, also counted)."""
         assert belief.weights is not None
         indices = systematic_resample(belief.weights, rng)
         step_rng = FastRng(int(rng.integers(2**31)))
@@ -128,6 +149,56 @@ class FetchFilter:
                         log_likelihood(observation, next_state, self.domain.config))
         log_weights = np.asarray(logs)
         if not np.any(np.isfinite(log_weights)):
+            if not any((s.held >= 0) == observation.grasp_contact for s in states):
+                repaired = self._agreeing(belief, indices, action, observation, rng)
+                if repaired is not None:
+                    return BeliefUpdate(repaired, reinvigorated=len(states))
             return BeliefUpdate(ParticleBelief(states), reinvigorated=len(states))
         weights = np.exp(log_weights - log_weights.max())
         return BeliefUpdate(ParticleBelief(states, weights / weights.sum()))
+
+    def _agreeing(self, belief: ParticleBelief, indices: np.ndarray, action: FetchAction,
+                  observation: FetchObservation, rng: np.random.Generator
+                  ) -> ParticleBelief | None:
+        """Particles that agree with the grasp bit after action, weighted by Z(o | s');
+        None when the action was no PICK or none explains the observation."""
+        if action.kind != PICK:
+            return None
+        states = []
+        for i in indices:
+            before = belief.particles[i]
+            after = FetchState(before.objects, -1, np.asarray(action.path)[-1])
+            if observation.grasp_contact:
+                held = grasped(self.domain, after, action.object_index)
+                states.append(self.domain.observe(held)[0])
+            elif before.objects[action.object_index].is_target:
+                states.extend(self._missed_target(before, action, rng))
+            else:
+                states.append(self.domain.observe(after)[0])
+        logs = np.asarray([log_likelihood(observation, s, self.domain.config) for s in states])
+        if not np.any(np.isfinite(logs)):
+            return None
+        weights = np.exp(logs - logs.max())
+        return ParticleBelief(states, weights / weights.sum())
+
+    def _missed_target(self, before: FetchState, action: FetchAction,
+                       rng: np.random.Generator) -> list[FetchState]:
+        """before's scene after the PICK, with the PICKed target redrawn (as the initial
+        belief draws it, clear of the others) where the same PICK finds nothing and
+        knocks nothing over; empty if no draw does in belief_tries."""
+        domain, index = self.domain, action.object_index
+        clearance = domain.world.config.min_separation
+        step_rng = FastRng(int(rng.integers(2**31)))
+        for _ in range(domain.config.belief_tries):
+            target = _random_target(rng, domain.scenario)
+            target = dataclasses.replace(target, class_name=before.objects[index].class_name,
+                                         size=before.objects[index].size)
+            objects = tuple(target if i == index else o for i, o in enumerate(before.objects))
+            candidate = FetchState(objects, -1, before.joints)
+            domain.show(candidate)
+            if not _target_clear(domain, clearance, index):
+                continue
+            after, _, _, terminal = domain.step(candidate, action, step_rng)
+            if after.held < 0 and not terminal:
+                return [after]
+        return []

@@ -7,8 +7,10 @@ import pybullet as p
 import pytest
 
 from pgp_fetch import FetchDomain, FetchState, initial_belief
+from pgp_fetch.belief import FetchFilter
 from pgp_fetch.observation import chamfer, role_chamfer
 from pgp_fetch.scene import state_from_world
+from pgp_planner.pomcpow.domain import ParticleBelief
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_world import World
 
@@ -94,3 +96,38 @@ def test_role_chamfer_weighs_a_small_target_like_the_boxes() -> None:
     assert role_chamfer(seen, seen, 0.1) == 0.0
     # a target the particle lacks costs the empty distance on its own
     assert role_chamfer(seen, boxes, 0.1) == pytest.approx(0.1)
+
+
+def test_the_filter_repairs_particles_the_grasp_bit_rules_out(domain: FetchDomain, belief,
+                                                              true_start: FetchState) -> None:
+    """A PICK that truly finds nothing where every particle had the target leaves no
+    particle holding it (the next plan would be a PLACE of nothing) and none with the
+    target where the cup found nothing; a grasp no particle expected puts the PICKed
+    target on every particle's cup."""
+    rng = FastRng(5)
+    wrong = belief.particles[0]
+    pick = domain.sample_pick(wrong, rng, 0)
+    assert pick is not None
+    truth, observation, *_ = domain.step(true_start, pick, rng)
+    assert truth.held < 0 and not observation.grasp_contact  # the target is elsewhere
+    assert domain.step(wrong, pick, rng)[0].held == 0  # as every particle predicts
+    filt = FetchFilter(domain)
+    update = filt.update(ParticleBelief([wrong] * 4), pick, observation,
+                         np.random.default_rng(0))
+    assert update.reinvigorated == 4
+    for state in update.belief.particles:
+        assert state.held == -1 and not state.terminal
+        assert np.linalg.norm(state.objects[0].position[:2] - wrong.objects[0].position[:2]) > 0.01
+        again = domain.step(FetchState(state.objects, -1, wrong.joints), pick, rng)[0]
+        assert again.held == -1  # the same PICK finds nothing in the repaired particle
+    assert np.isclose(sum(update.belief.weights), 1.0)
+
+    true_pick = domain.sample_pick(true_start, rng, 0)
+    held, observation, *_ = domain.step(true_start, true_pick, rng)
+    assert held.held == 0 and observation.grasp_contact
+    update = filt.update(ParticleBelief([wrong] * 3), true_pick, observation,
+                         np.random.default_rng(1))
+    assert update.reinvigorated == 3
+    for state in update.belief.particles:
+        assert state.held == 0 and np.allclose(state.joints, true_pick.path[-1])
+        assert state.objects[0].position[2] > wrong.objects[0].position[2]
