@@ -119,6 +119,21 @@ def grasped(domain: FetchDomain, state: FetchState, index: int) -> FetchState:
     return FetchState(objects, index, state.joints)
 
 
+def held_as_seen(belief: ParticleBelief, seen: ObjectPose, domain: FetchDomain,
+                 rng: np.random.Generator) -> ParticleBelief:
+    """belief with the held object of every particle that holds one replaced by seen
+    (class, size and pose, with the visible objects' pose noise), re-rendered: the
+    simulated episodes' stand-in for pgp_belief's fit of a held target to the camera's
+    view of it hanging (on unknown classes the particles otherwise hold tools of the
+    classes drawn at the start, and a PLACE released for the wrong one dropped the real
+    one off the goal table)."""
+    noise = domain.config.visible_pose_noise
+    states = [s if s.held < 0 else domain.observe(FetchState(
+        tuple(_noisy(seen, rng, noise) if i == s.held else o for i, o in enumerate(s.objects)),
+        s.held, s.joints))[0] for s in belief.particles]
+    return ParticleBelief(states, belief.weights)
+
+
 class FetchFilter:
     """Propagate with the executed action, weight by Z(o | s') (log space), resample.
 

@@ -2,7 +2,8 @@
 
 The true world is a World reset to (scenario, seed) that only this module's Environment
 touches; the planner sees its images (and, standing in for perception, which is another
-package's job, the poses of the objects visible at the start: never the hidden target).
+package's job, the poses of the objects visible at the start, never the hidden target,
+and the class and pose of a held target the camera sees hanging).
 """
 
 from __future__ import annotations
@@ -13,13 +14,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pgp_fetch.belief import FetchFilter, initial_belief
+from pgp_fetch.belief import FetchFilter, held_as_seen, initial_belief
 from pgp_fetch.config import FetchConfig
 from pgp_fetch.domain import FetchDomain
 from pgp_fetch.observation import render_observation
 from pgp_fetch.scene import state_from_world
 from pgp_fetch.transition import applicable, execute, failed_state
-from pgp_fetch.types import PICK, FetchAction, FetchObservation, FetchState
+from pgp_fetch.types import PICK, FetchAction, FetchObservation, FetchState, ObjectPose
 from pgp_planner.episode import SearchCallback, step_seed
 from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_planner.pomcpow.errors import ParticleDeprivationError
@@ -48,6 +49,15 @@ class Environment:
 
     def observe(self) -> FetchObservation:
         return render_observation(self.world, self.config)
+
+    def held_target_in_view(self, observation: FetchObservation) -> ObjectPose | None:
+        """The held target's true pose when the camera sees it hanging (target-labelled
+        points in observation): what perception would fit to it (pgp_belief.held_pose)."""
+        held = self.state.held
+        if held < 0 or not self.state.objects[held].is_target or \
+                not np.any(observation.cloud[:, 3] > 0):
+            return None
+        return self.state.objects[held]
 
     def act(self, action: FetchAction) -> tuple[FetchObservation, FetchState]:
         """Execute action; an inapplicable one is a failure without motion."""
@@ -130,6 +140,9 @@ def run_fetch_episode(seed: int, options: POMCPOWOptions, *, n_particles: int = 
                 break
             update = belief_filter.update(belief, result.action, observation, rng)
             belief = update.belief
+            seen = env.held_target_in_view(observation)
+            if seen is not None:
+                belief = held_as_seen(belief, seen, domain, rng)
             episode.reinvigorated.append(update.reinvigorated)
         return episode
     finally:

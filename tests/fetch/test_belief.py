@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pybullet as p
 import pytest
 
 from pgp_fetch import FetchDomain, FetchState, initial_belief
-from pgp_fetch.belief import FetchFilter
+from pgp_fetch.belief import FetchFilter, held_as_seen
 from pgp_fetch.observation import chamfer, role_chamfer
 from pgp_fetch.scene import state_from_world
 from pgp_planner.pomcpow.domain import ParticleBelief
@@ -131,3 +133,26 @@ def test_the_filter_repairs_particles_the_grasp_bit_rules_out(domain: FetchDomai
     for state in update.belief.particles:
         assert state.held == 0 and np.allclose(state.joints, true_pick.path[-1])
         assert state.objects[0].position[2] > wrong.objects[0].position[2]
+
+
+def test_a_held_target_seen_hanging_replaces_every_particles_guess(
+        domain: FetchDomain, true_start: FetchState) -> None:
+    """The simulated episodes' stand-in for fitting a held target to the camera's view:
+    particles holding a tool of another class and pose hold the one seen instead; the
+    particles that hold nothing are left alone."""
+    rng = FastRng(3)
+    pick = domain.sample_pick(true_start, rng, 0)
+    held, *_ = domain.step(true_start, pick, rng)
+    assert held.held == 0
+    seen = held.objects[0]
+    guess = dataclasses.replace(seen, class_name="drill", size=seen.size * 1.5,
+                                position=seen.position + 0.03)
+    holding = FetchState((guess, *held.objects[1:]), 0, held.joints)
+    belief = ParticleBelief([holding, holding, true_start], np.full(3, 1 / 3))
+    updated = held_as_seen(belief, seen, domain, np.random.default_rng(0))
+    for state in updated.particles[:2]:
+        o = state.objects[0]
+        assert o.class_name == seen.class_name and np.allclose(o.size, seen.size)
+        assert np.linalg.norm(o.position - seen.position) < 0.02 and state.cloud is not None
+    assert updated.particles[2] is true_start
+    assert np.allclose(updated.weights, belief.weights)
