@@ -26,7 +26,7 @@ from pgp_planner.episode import BeliefUpdate
 from pgp_planner.pomcpow.domain import ParticleBelief
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.resampling import systematic_resample
-from pgp_world.fixtures import SHELF_TOP
+from pgp_world.fixtures import GOAL_CENTER, SHELF_TOP
 from pgp_world.objects import TARGET_BOX, UNKNOWN_TARGETS
 from pgp_world.scene_generation import TARGET_REGION
 from pgp_world.world import REST_POSITIONS
@@ -109,6 +109,12 @@ def initial_belief(scenario: str, observed: Sequence[ObjectPose], n_particles: i
     return ParticleBelief(particles)
 
 
+def _over_goal(action: FetchAction, tolerance: float) -> bool:
+    """Whether a PLACE releases its object over the goal table."""
+    return all(abs(float(action.place_position[k]) - GOAL_CENTER[k]) <= tolerance
+               for k in range(2))
+
+
 def grasped(domain: FetchDomain, state: FetchState, index: int) -> FetchState:
     """state with object index hanging on the cup at the state's joints (the pose a
     grasp no particle expected is given: under the cup, as the PICK reached it)."""
@@ -137,12 +143,16 @@ def held_as_seen(belief: ParticleBelief, seen: ObjectPose, domain: FetchDomain,
 class FetchFilter:
     """Propagate with the executed action, weight by Z(o | s') (log space), resample.
 
-    When the grasp bit rules out every particle, the particles are repaired to agree with
-    it, as pgp_belief's filter does on the robot: after a PICK that found nothing, the
-    objects stayed where they were and a PICKed hidden target is redrawn where the same
-    PICK misses it; after a grasp no particle expected, the PICKed object hangs on the cup.
-    Kept contradicting, the belief held an object the cup did not, and the next plan was
-    a PLACE of nothing (the failure of 13 of 64 validation episodes before this repair)."""
+    When the observation rules out every particle (the grasp bit contradicts them, or
+    they all ended the task where the world went on), the particles are repaired to the
+    action's nominal outcome, as pgp_belief's filter regenerates them on the robot: after
+    a PICK that found nothing, the objects stayed where they were and a PICKed hidden
+    target is redrawn where the same PICK misses it; after a grasp, the PICKed object
+    hangs on the cup; after a PLACE away from the goal, the object stands where it was
+    released. Kept contradicting, the belief held an object the cup did not and the next
+    plan was a PLACE of nothing (13 of 64 validation episodes failed so), or it held only
+    ended states and the planner had nothing to plan on (the episode ended, "belief
+    lost")."""
 
     def __init__(self, domain: FetchDomain) -> None:
         self.domain = domain
@@ -150,9 +160,9 @@ class FetchFilter:
     def update(self, belief: ParticleBelief, action: FetchAction,
                observation: FetchObservation, rng: np.random.Generator) -> BeliefUpdate:
         """The posterior after action and observation. Terminal particles get no weight
-        (the episode went on); particles are repaired when the grasp bit rules out every
-        one (counted as reinvigorated); if nothing explains the observation even then, the
-        propagated set is kept uniform (deprivation, also counted)."""
+        (the episode went on); particles are repaired when the observation rules out every
+        one (counted as reinvigorated); if nothing explains it even then, the propagated
+        set is kept uniform (deprivation, also counted)."""
         assert belief.weights is not None
         indices = systematic_resample(belief.weights, rng)
         step_rng = FastRng(int(rng.integers(2**31)))
@@ -164,37 +174,55 @@ class FetchFilter:
                         log_likelihood(observation, next_state, self.domain.config))
         log_weights = np.asarray(logs)
         if not np.any(np.isfinite(log_weights)):
-            if not any((s.held >= 0) == observation.grasp_contact for s in states):
-                repaired = self._agreeing(belief, indices, action, observation, rng)
-                if repaired is not None:
-                    return BeliefUpdate(repaired, reinvigorated=len(states))
+            repaired = self._nominal(belief, indices, action, observation, rng)
+            if repaired is not None:
+                return BeliefUpdate(repaired, reinvigorated=len(states))
             return BeliefUpdate(ParticleBelief(states), reinvigorated=len(states))
         weights = np.exp(log_weights - log_weights.max())
         return BeliefUpdate(ParticleBelief(states, weights / weights.sum()))
 
-    def _agreeing(self, belief: ParticleBelief, indices: np.ndarray, action: FetchAction,
-                  observation: FetchObservation, rng: np.random.Generator
-                  ) -> ParticleBelief | None:
-        """Particles that agree with the grasp bit after action, weighted by Z(o | s');
-        None when the action was no PICK or none explains the observation."""
-        if action.kind != PICK:
-            return None
+    def _nominal(self, belief: ParticleBelief, indices: np.ndarray, action: FetchAction,
+                 observation: FetchObservation, rng: np.random.Generator
+                 ) -> ParticleBelief | None:
+        """Particles in which the action did only what the grasp bit says it did,
+        weighted by Z(o | s'): a PICK grasped its object or, finding nothing, moved
+        nothing; a PLACE away from the goal left the object where it was released.
+        None for a PLACE on the goal or still holding (no nominal outcome explains a
+        world that went on), or when none explains the observation."""
         states = []
         for i in indices:
             before = belief.particles[i]
-            after = FetchState(before.objects, -1, np.asarray(action.path)[-1])
-            if observation.grasp_contact:
-                held = grasped(self.domain, after, action.object_index)
-                states.append(self.domain.observe(held)[0])
-            elif before.objects[action.object_index].is_target:
-                states.extend(self._missed_target(before, action, rng))
+            rest = np.asarray(action.path)[-1]
+            if action.kind == PICK:
+                after = FetchState(before.objects, -1, rest)
+                if observation.grasp_contact:
+                    states.append(self.domain.observe(
+                        grasped(self.domain, after, action.object_index))[0])
+                elif before.objects[action.object_index].is_target:
+                    states.extend(self._missed_target(before, action, rng))
+                else:
+                    states.append(self.domain.observe(after)[0])
+            elif observation.grasp_contact or before.held < 0 or _over_goal(
+                    action, self.domain.world.config.goal_tolerance):
+                return None
             else:
-                states.append(self.domain.observe(after)[0])
+                states.append(self.domain.observe(self._released(before, action, rest))[0])
         logs = np.asarray([log_likelihood(observation, s, self.domain.config) for s in states])
         if not np.any(np.isfinite(logs)):
             return None
         weights = np.exp(logs - logs.max())
         return ParticleBelief(states, weights / weights.sum())
+
+    def _released(self, before: FetchState, action: FetchAction,
+                  rest: np.ndarray) -> FetchState:
+        """before with its held object standing where the PLACE released it."""
+        held = before.objects[before.held]
+        position = np.asarray(action.place_position, dtype=float).copy()
+        position[2] -= self.domain.config.place_drop
+        placed = dataclasses.replace(held, position=position,
+                                     yaw=held.yaw + float(action.place_dyaw))
+        objects = tuple(placed if i == before.held else o for i, o in enumerate(before.objects))
+        return FetchState(objects, -1, rest)
 
     def _missed_target(self, before: FetchState, action: FetchAction,
                        rng: np.random.Generator) -> list[FetchState]:

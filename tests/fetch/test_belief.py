@@ -8,7 +8,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from pgp_fetch import FetchDomain, FetchState, initial_belief
+from pgp_fetch import PLACE, FetchDomain, FetchState, initial_belief
 from pgp_fetch.belief import FetchFilter, held_as_seen
 from pgp_fetch.observation import chamfer, role_chamfer
 from pgp_fetch.scene import state_from_world
@@ -156,3 +156,25 @@ def test_a_held_target_seen_hanging_replaces_every_particles_guess(
         assert np.linalg.norm(o.position - seen.position) < 0.02 and state.cloud is not None
     assert updated.particles[2] is true_start
     assert np.allclose(updated.weights, belief.weights)
+
+
+def test_a_place_every_particle_ended_in_leaves_the_object_where_it_was_released(
+        domain: FetchDomain, true_start: FetchState) -> None:
+    """Particles that all had the PLACE knock a box off (one stood where the truth had
+    free space) do not end the belief: the released box stands where the truth put it."""
+    rng = FastRng(1)
+    held, *_ = domain.step(true_start, domain.sample_pick(true_start, rng, 2), rng)
+    place = next(a for a in (domain.sample_action(held, rng) for _ in range(20))
+                 if a.kind == PLACE and a.place_position[0] > 0.4)
+    truth, observation, _, terminal = domain.step(held, place, rng)
+    assert not terminal
+    blocker = dataclasses.replace(held.objects[1], position=np.array(
+        [*place.place_position[:2], held.objects[1].position[2]]))
+    wrong = FetchState((held.objects[0], blocker, held.objects[2]), held.held, held.joints)
+    assert domain.step(wrong, place, rng)[3]  # every particle ends the task
+    update = FetchFilter(domain).update(ParticleBelief([wrong] * 3), place, observation,
+                                        np.random.default_rng(0))
+    assert update.reinvigorated == 3
+    for state in update.belief.particles:
+        assert state.held == -1 and not state.terminal
+        assert np.linalg.norm(state.objects[2].position - truth.objects[2].position) < 0.01
