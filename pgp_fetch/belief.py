@@ -226,16 +226,17 @@ class FetchFilter:
 
     def _missed_target(self, before: FetchState, action: FetchAction,
                        rng: np.random.Generator) -> list[FetchState]:
-        """before's scene after the PICK, with the PICKed target redrawn (as the initial
-        belief draws it, clear of the others) where the same PICK finds nothing and
-        knocks nothing over; empty if no draw does in belief_tries."""
+        """before's scene after the PICK, with the PICKed target (its class kept) redrawn
+        where the initial belief draws it, clear of the others, at a pose where the same
+        PICK finds nothing and knocks nothing over; empty if no draw does in
+        belief_tries."""
         domain, index = self.domain, action.object_index
         clearance = domain.world.config.min_separation
         step_rng = FastRng(int(rng.integers(2**31)))
         for _ in range(domain.config.belief_tries):
-            target = _random_target(rng, domain.scenario)
-            target = dataclasses.replace(target, class_name=before.objects[index].class_name,
-                                         size=before.objects[index].size)
+            drawn, picked = _random_target(rng, domain.scenario), before.objects[index]
+            position = np.array([*drawn.position[:2], SHELF_TOP + picked.size[2] / 2])
+            target = dataclasses.replace(picked, position=position, yaw=drawn.yaw)
             objects = tuple(target if i == index else o for i, o in enumerate(before.objects))
             candidate = FetchState(objects, -1, before.joints)
             domain.show(candidate)
