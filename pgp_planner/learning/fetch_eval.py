@@ -184,8 +184,9 @@ def run_name(result: dict[str, object]) -> str:
     return " ".join(parts)
 
 
-EPISODE_FIELDS = ("success", "steps", "return", "planning_s_per_call", "policy_proposals",
-                  "fallbacks", "no_belief", "no_feasible_action")
+EPISODE_FIELDS = ("success", "steps", "return", "failure", "empty_picks",
+                  "planning_s_per_call", "policy_proposals", "fallbacks", "no_belief",
+                  "no_feasible_action")
 
 
 def episode_rows(results: Iterable[dict[str, object]]) -> list[dict[str, object]]:

@@ -35,7 +35,8 @@ OBSERVATION = 16385
 
 def result(method: str, successes: list[bool], steps: list[int]) -> dict[str, object]:
     """An evaluate_fetch summary; the last episode found no feasible action (no time)."""
-    episodes = [{"seed": 1000 + i, "success": ok, "steps": n, "planning_s_per_call": 0.1 * n}
+    episodes = [{"seed": 1000 + i, "success": ok, "steps": n, "planning_s_per_call": 0.1 * n,
+                 "failure": "" if ok else "horizon"}
                 for i, (ok, n) in enumerate(zip(successes, steps, strict=True))]
     episodes.append({"seed": 1000 + len(episodes), "success": False, "steps": None,
                      "no_feasible_action": True})
@@ -104,6 +105,8 @@ def test_runs_on_the_same_scenes_are_paired_and_every_episode_is_listed(
     listed = read_csv(episodes)
     assert len(listed) == 3 * 8 and {r["run"] for r in listed} == {
         "unguided 12 sims", "pgp 12 sims pgp_unknown", "pgp 12 sims candidates pgp_unknown"}
+    assert [r["failure"] for r in listed[:8]] == ["", "horizon", "", "horizon", "",
+                                                 "horizon", "horizon", ""]
     first = next(r for r in read_csv(paired) if r["first"] == "unguided 12 sims"
                  and r["second"] == "pgp 12 sims pgp_unknown")
     # unguided fetched scenes 0, 2, 4; PGP all but 5 and 7: only PGP fetched 1, 3 and 6
