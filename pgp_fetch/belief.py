@@ -26,7 +26,7 @@ from pgp_planner.episode import BeliefUpdate
 from pgp_planner.pomcpow.domain import ParticleBelief
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.resampling import systematic_resample
-from pgp_world.fixtures import GOAL_CENTER, SHELF_TOP
+from pgp_world.fixtures import SHELF_TOP, in_goal_square
 from pgp_world.objects import TARGET_BOX, UNKNOWN_TARGETS
 from pgp_world.scene_generation import TARGET_REGION
 from pgp_world.world import REST_POSITIONS
@@ -109,12 +109,6 @@ def initial_belief(scenario: str, observed: Sequence[ObjectPose], n_particles: i
     return ParticleBelief(particles)
 
 
-def _over_goal(action: FetchAction, tolerance: float) -> bool:
-    """Whether a PLACE releases its object over the goal table."""
-    return all(abs(float(action.place_position[k]) - GOAL_CENTER[k]) <= tolerance
-               for k in range(2))
-
-
 def grasped(domain: FetchDomain, state: FetchState, index: int) -> FetchState:
     """state with object index hanging on the cup at the state's joints (the pose a
     grasp no particle expected is given: under the cup, as the PICK reached it)."""
@@ -189,10 +183,9 @@ class FetchFilter:
         nothing; a PLACE away from the goal left the object where it was released.
         None for a PLACE on the goal or still holding (no nominal outcome explains a
         world that went on), or when none explains the observation."""
-        states = []
+        states, rest = [], np.asarray(action.path)[-1]
         for i in indices:
             before = belief.particles[i]
-            rest = np.asarray(action.path)[-1]
             if action.kind == PICK:
                 after = FetchState(before.objects, -1, rest)
                 if observation.grasp_contact:
@@ -202,8 +195,8 @@ class FetchFilter:
                     states.extend(self._missed_target(before, action, rng))
                 else:
                     states.append(self.domain.observe(after)[0])
-            elif observation.grasp_contact or before.held < 0 or _over_goal(
-                    action, self.domain.world.config.goal_tolerance):
+            elif observation.grasp_contact or before.held < 0 or in_goal_square(
+                    action.place_position, self.domain.world.config.goal_tolerance):
                 return None
             else:
                 states.append(self.domain.observe(self._released(before, action, rest))[0])
