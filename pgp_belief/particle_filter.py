@@ -53,7 +53,7 @@ from pgp_perception.classes import CLASSES, scenario_classes
 from pgp_perception.geometry import CameraModel
 from pgp_planner.pomcpow.rng import FastRng
 from pgp_planner.resampling import systematic_resample
-from pgp_world.fixtures import GOAL_CENTER
+from pgp_world.fixtures import in_goal_square
 
 
 @dataclass(frozen=True)
@@ -367,5 +367,4 @@ class ParticleFilter:
                 else s for s in states]
 
     def _on_goal(self, position: np.ndarray) -> bool:
-        tolerance = self.domain.world.config.goal_tolerance
-        return all(abs(position[k] - GOAL_CENTER[k]) <= tolerance for k in range(2))
+        return in_goal_square(position, self.domain.world.config.goal_tolerance)

@@ -22,7 +22,7 @@ from pgp_fetch.config import FetchConfig
 from pgp_fetch.sampling import nearby_ik
 from pgp_fetch.scene import object_pose, object_speeds
 from pgp_fetch.types import PICK, PLACE, FetchAction, FetchState, ObjectPose
-from pgp_world.fixtures import GOAL_CENTER, GOAL_TOP, support_height
+from pgp_world.fixtures import GOAL_TOP, in_goal_square, support_height
 from pgp_world.motion import densify
 from pgp_world.world import World
 
@@ -206,5 +206,7 @@ def _role(pose: ObjectPose) -> str:
 
 
 def _on_goal(position: np.ndarray, height: float, tolerance: float) -> bool:
-    inside = all(abs(position[k] - GOAL_CENTER[k]) <= tolerance for k in range(2))
-    return inside and GOAL_TOP < position[2] < GOAL_TOP + height / 2 + 0.01
+    """Whether an object of this height stands on the goal table (within tolerance of
+    its centre in x and y, its centre below half its height above the top)."""
+    standing = GOAL_TOP < position[2] < GOAL_TOP + height / 2 + 0.01
+    return standing and in_goal_square(position, tolerance)
