@@ -182,9 +182,9 @@ def pair_metrics(model: ValueNetwork, table: PrefixTable, pairs: Pairs) -> dict[
     return {"loss": loss, "pair_accuracy": accuracy, "score": accuracy}
 
 
-def _training_samples(table: PrefixTable, method: str,
-                      rows: np.ndarray) -> Samples:
-    """Preference nets score both endings (one net is V~ and Q~); IGP's V~ only h."""
+def value_samples(table: PrefixTable, method: str, rows: np.ndarray) -> Samples:
+    """The value's samples of the given rows: preference nets score both endings (one net
+    is V~ and Q~); IGP's V~ only h."""
     endings = ("observation", "action") if method != "igp" else ("observation",)
     return join_samples(*(table.samples(rows, e) for e in endings))
 
@@ -199,8 +199,8 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
     if settings.value_loss == "mse":
         model_config = model_config or ValueConfig(output_scale=hparams.RETURN_SCALE)
     model = ValueNetwork(model_config or ValueConfig())
-    train = _training_samples(table, method, train_rows)
-    val = _training_samples(table, method, val_rows)
+    train = value_samples(table, method, train_rows)
+    val = value_samples(table, method, val_rows)
     eval_rng = np.random.default_rng([config.seed, 2])
     by_rows = _scores_rows(model, table)
     endings = ("observation", "action") if method != "igp" else ("observation",)

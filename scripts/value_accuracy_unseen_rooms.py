@@ -1,0 +1,64 @@
+"""Held-out value metrics on rooms a network never saw, beside its in-tree held-out figure.
+
+Training holds out 10 % of the trajectories of every training tree (PrefixTable.split),
+so its early-stopping score measures rooms the network trained on. This scores value
+checkpoints on the trees of a data directory after the first --trained ones (other rooms):
+PGP / SF-PGP values by pair accuracy on PGP pairs, IGP values by MSE on return-to-go.
+
+    .venv/bin/python scripts/value_accuracy_unseen_rooms.py --data runs/ld/spread_300 \
+        --trained 100 --trees 300 models/light_dark/pgp_100_s0 models/light_dark/igp_100_s0
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pgp_planner.learning.checkpoint import load_checkpoint
+from pgp_planner.learning.labels import PairSampler, return_to_go
+from pgp_planner.learning.losses import value_mse
+from pgp_planner.learning.prefixes import PrefixTable
+from pgp_planner.learning.training import pair_metrics, value_samples
+
+
+def main() -> None:
+    """Print each checkpoint's metric on the unseen trees and its training figure."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("models", nargs="+", type=Path, help="directories with value.pt")
+    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument("--trained", type=int, required=True, help="trees trained on")
+    parser.add_argument("--trees", type=int, required=True, help="trees in --data to read")
+    parser.add_argument("--size", type=int, default=4096, help="pairs or samples")
+    parser.add_argument("--seed", type=int, default=7)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    table = PrefixTable.load(args.data, args.trees)
+    per_tree = len(table) // args.trees
+    rows = np.arange(args.trained * per_tree, len(table))
+    for directory in args.models:
+        model, meta = load_checkpoint(directory / "value.pt")
+        method, training = meta["method"], meta["training"]
+        rng = np.random.default_rng(args.seed)  # the same pairs for every network
+        samples = value_samples(table, method, rows)
+        model.eval()
+        if method == "igp":
+            pick = samples.subset(rng.integers(len(samples), size=args.size))
+            target = return_to_go(pick.success, pick.remaining) / model.config.output_scale
+            with torch.no_grad():
+                mse = value_mse(model(table.batch(pick)),
+                                torch.as_tensor(target, dtype=torch.float32)).item()
+            print(f"{directory}: MSE on unseen rooms {mse:.4f}, in-tree held-out "
+                  f"{training['best_metrics']['mse']:.4f} (best step {training['best_step']})")
+            continue
+        pairs = PairSampler(samples, "pgp").sample(args.size, rng)
+        metrics = pair_metrics(model, table, pairs)
+        print(f"{directory}: pair accuracy on unseen rooms {metrics['pair_accuracy']:.3f}, "
+              f"in-tree held-out {training['best_metrics']['pair_accuracy']:.3f} "
+              f"(best step {training['best_step']})")
+
+
+if __name__ == "__main__":
+    main()
