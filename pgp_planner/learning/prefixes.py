@@ -99,6 +99,25 @@ class PrefixTable:
     def __len__(self) -> int:
         return len(self.lengths)
 
+    def action_nodes(self, samples: Samples) -> tuple[np.ndarray, np.ndarray]:
+        """(parent, choice) of (h, a) prefixes (samples of even length 2k >= 2): an id of
+        the tree node of h_{k-1} and one of its child a_k (SiblingPairSampler's groups).
+        Nodes are told apart by content: the simulations through one tree node share its
+        actions and observations exactly, and prefixes of two trees differ in o0 or in
+        the executed history."""
+        if np.any(samples.length % 2) or np.any(samples.length < 2):
+            raise ValueError("action nodes are of prefixes that end with an action")
+        parents: dict[int, int] = {}
+        children: dict[tuple[int, int], int] = {}
+        parent = np.empty(len(samples), dtype=np.int64)
+        choice = np.empty(len(samples), dtype=np.int64)
+        for i, (row, length) in enumerate(zip(samples.row, samples.length, strict=True)):
+            tokens = self.tokens[row]
+            parent[i] = parents.setdefault(hash(tokens[:length - 1].tobytes()), len(parents))
+            key = (int(parent[i]), hash(tokens[length - 1].tobytes()))
+            choice[i] = children.setdefault(key, len(children))
+        return parent, choice
+
     def split(self, held_out: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Row indices (train, held out), stratified by outcome: the same fraction of
         successes and of failures is held out, at least one of each when the data have

@@ -219,9 +219,17 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
                 rows = row_batch(table, draw_rows(successful, partner_rows,
                                                   config.rows_per_step, rng), endings)
                 scores = model.every_prefix(rows.batch)[rows.index, rows.position]
-                a, b, label = pairs_within(rows.prefixes, config.batch_size, method, rng)
-                return bradley_terry(scores[a], scores[b],
+                a, b, label = pairs_within(rows.prefixes, config.batch_size - n_siblings,
+                                           method, rng)
+                loss = bradley_terry(scores[a], scores[b],
                                      torch.as_tensor(label, dtype=torch.float32))
+                if siblings is None:
+                    return loss
+                pairs = siblings[0].sample(n_siblings, rng)
+                first, second = pair_scores(model, table, pairs)
+                share = n_siblings / config.batch_size
+                return (1 - share) * loss + share * bradley_terry(
+                    first, second, torch.as_tensor(pairs.label, dtype=torch.float32))
             pairs = sampler.sample(config.batch_size - n_siblings, rng)
             if siblings is not None:
                 pairs = join_pairs(pairs, siblings[0].sample(n_siblings, rng))
@@ -274,7 +282,7 @@ def sibling_samplers(table: PrefixTable, method: str, train_rows: np.ndarray,
     if config.sibling_pairs == 0.0:
         return None
     if not hasattr(table, "action_nodes"):
-        raise ValueError("sibling pairs need a table with tree nodes (fetching)")
+        raise ValueError("sibling pairs need a table with tree nodes")
 
     def sampler(rows: np.ndarray) -> SiblingPairSampler:
         samples = table.samples(rows, "action")

@@ -110,6 +110,29 @@ def test_sibling_pairs_compare_two_actions_tried_at_one_node() -> None:
         SiblingPairSampler(samples, parent, np.zeros(8, dtype=int), "pgp")
 
 
+def test_light_dark_action_nodes_are_told_apart_by_content() -> None:
+    """Two simulations through one tree node share its tokens: their (h, a) prefixes get
+    one parent, and one choice where the action is the same; another tree (o0) or another
+    observation below the same action is another node."""
+    obs = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    same = (obs, np.array([[1.0, 0.0], [1.0, 0.0]]), True)
+    turn = (obs, np.array([[1.0, 0.0], [0.0, 1.0]]), False)
+    seen_else = (obs + np.array([[0.0, 0.0], [0.0, 0.5], [0.0, 0.5]]), same[1], False)
+    other_tree = (obs + 5.0, same[1], False)
+    table = table_from([same, turn, seen_else, other_tree])
+    samples = table.samples(np.arange(4), "action")  # (h_0, a_1), (h_1, a_2) of each
+    parent, choice = table.action_nodes(samples)
+    p, c = parent.reshape(4, 2), choice.reshape(4, 2)
+    assert p[0, 0] == p[1, 0] == p[2, 0] != p[3, 0]  # the root of the first tree
+    assert c[0, 0] == c[1, 0] == c[2, 0]  # one first action
+    assert p[0, 1] == p[1, 1] != p[2, 1]  # o1 = (1, 0) vs (1, 0.5)
+    assert c[0, 1] != c[1, 1]  # the second actions differ
+    sampler = SiblingPairSampler(samples, parent, choice, "pgp")
+    np.testing.assert_array_equal(samples.row[sampler.anchors], [0])  # (h_1, a_2) of 0
+    with pytest.raises(ValueError, match="end with an action"):
+        table.action_nodes(table.samples(np.arange(1), "observation"))
+
+
 def test_interleave_and_collate() -> None:
     tokens = interleave(np.array([[0, 0], [1, 1]]), np.array([[5, 5]]), next_action=[9, 9])
     np.testing.assert_array_equal(tokens, [[0, 0], [5, 5], [1, 1], [9, 9]])

@@ -50,6 +50,27 @@ def test_preference_training_beats_chance_on_held_out_pairs(causal: bool) -> Non
     assert pgp.best_metrics["pair_accuracy"] > 0.75
 
 
+def test_a_light_dark_value_trains_on_sibling_pairs() -> None:
+    """TrainConfig.sibling_pairs on light-dark's whole-row batches: a share of each batch
+    compares two actions tried at one tree node. At every root here (o0 of its tree) the
+    action (1, 0) succeeds and (-1, 0) fails: Q~ learns to rank them."""
+    rng = np.random.default_rng(0)
+    trajectories = []
+    for _ in range(60):
+        o0 = rng.normal(size=2)
+        for good in (True, False, True, False):
+            step = [1.0, 0.0] if good else [-1.0, 0.0]
+            obs = o0 + np.cumsum([[0.0, 0.0], step, step], axis=0)
+            trajectories.append((obs, np.array([step, step]), good))
+    table = table_from(trajectories)
+    config = replace(quick(60), sibling_pairs=0.5)
+    result = train_value(table, "pgp", config, tiny_value(), progress=False)
+    assert result.best_metrics["sibling_accuracy"] > 0.9
+    with pytest.raises(ValueError, match="sibling_pairs"):
+        train_value(table, "pgp", replace(config, sibling_pairs=1.5), tiny_value(),
+                    progress=False)
+
+
 def test_igp_value_and_policy_losses_fall() -> None:
     table = sided_table(action=(1.5, 0.0))
     value = train_value(table, "igp", quick(60), tiny_value(100.0), progress=False)
