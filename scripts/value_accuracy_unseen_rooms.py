@@ -20,8 +20,9 @@ import torch
 from pgp_planner.learning.checkpoint import load_checkpoint
 from pgp_planner.learning.labels import PairSampler, return_to_go
 from pgp_planner.learning.losses import value_mse
-from pgp_planner.learning.prefixes import PrefixTable
+from pgp_planner.learning.prefixes import PrefixTable, Samples
 from pgp_planner.learning.training import pair_metrics, value_samples
+from pgp_planner.tree_data import TreeDataset
 
 
 def main() -> None:
@@ -36,13 +37,16 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     table = PrefixTable.load(args.data, args.trees)
-    per_tree = len(table) // args.trees
-    rows = np.arange(args.trained * per_tree, len(table))
+    trained_rows = sum(f.simulations for f in TreeDataset(args.data).files[:args.trained])
+    rows = np.arange(trained_rows, len(table))  # one row per simulation, trees in order
+    by_method: dict[str, Samples] = {}  # one sample set per method, read once
     for directory in args.models:
         model, meta = load_checkpoint(directory / "value.pt")
         method, training = meta["method"], meta["training"]
         rng = np.random.default_rng(args.seed)  # the same pairs for every network
-        samples = value_samples(table, method, rows)
+        if method not in by_method:
+            by_method[method] = value_samples(table, method, rows)
+        samples = by_method[method]
         model.eval()
         if method == "igp":
             pick = samples.subset(rng.integers(len(samples), size=args.size))
