@@ -24,7 +24,14 @@ from pgp_planner.domains.light_dark import LightDarkConfig
 from pgp_planner.evaluation_backends import run_jobs
 from pgp_planner.learning.calibration import fit_reward_map
 from pgp_planner.learning.episodes import RANDOM, UNGUIDED, load_networks
-from pgp_planner.learning.experiment import Job, run_task, summarise_rows, tasks_for, write_csv
+from pgp_planner.learning.experiment import (
+    Job,
+    run_task,
+    summarise_rows,
+    tasks_for,
+    with_search,
+    write_csv,
+)
 from pgp_planner.learning.prefixes import PrefixTable
 from pgp_planner.stats import mcnemar_exact
 
@@ -77,6 +84,10 @@ def main() -> None:
                         help="more variants: the PGP value with the policy of DIR")
     parser.add_argument("--policy-reward-map", action="store_true",
                         help="the --policy variants read the value in reward units (c = 50)")
+    parser.add_argument("--rollout-mix", type=float, nargs="*", default=[],
+                        help="more variants: PGP and IGP with this rollout mix at the leaves")
+    parser.add_argument("--widening", nargs="*", default=[], metavar="K_A,ALPHA_A,K_O,ALPHA_O",
+                        help="more variants: PGP and IGP with these widening constants")
     parser.add_argument("--first-seed", type=int, default=10_000,
                         help="validation seeds (the test seeds of docs/learning.md differ)")
     parser.add_argument("--episodes", type=int, default=50)
@@ -96,6 +107,13 @@ def main() -> None:
         suffix = "_reward_map" if args.policy_reward_map else ""
         jobs.append(Job("pgp", args.trees, 0, args.pgp, f"policy_{name}{suffix}",
                         policy_dir=directory, **mapped))
+    base = [Job("pgp", args.trees, 0, args.pgp), Job("igp", args.trees, 0, args.igp)]
+    jobs += [with_search(job, rollout_mix=mix) for mix in args.rollout_mix for job in base]
+    for spec in args.widening:
+        widening = tuple(float(w) for w in spec.split(","))
+        if len(widening) != 4:
+            parser.error(f"--widening {spec}: four comma-separated numbers")
+        jobs += [with_search(job, widening=widening) for job in base]
     tasks = tasks_for(jobs, args.episodes, args.first_seed, args.simulations, 8)
     start = time.monotonic()
     rows = list(tqdm(run_jobs(run_task, tasks, "local", args.workers), total=len(tasks),

@@ -25,6 +25,7 @@ from pgp_planner.learning.experiment import (
     run_task,
     summarise_rows,
     tasks_for,
+    with_search,
     write_csv,
 )
 from pgp_planner.learning.figures import plot_data_size
@@ -45,6 +46,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--simulations", type=int, default=100)
     parser.add_argument("--wave-size", type=int, default=8,
                         help="simulations whose leaves share one network call")
+    parser.add_argument("--rollout-mix", type=float, default=0.0,
+                        help="guided leaf value (1 - mix) V~ + mix * rollout return")
+    parser.add_argument("--widening", type=float, nargs=4, metavar=("K_A", "ALPHA_A", "K_O",
+                        "ALPHA_O"), help="guided progressive widening (default: hparams')")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--backend", choices=BACKENDS, default="local")
     parser.add_argument("--address", help="Ray cluster address (default: a local instance)")
@@ -53,7 +58,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--merge", type=Path, nargs="*", default=[],
                         help="episodes.csv files of earlier runs to summarise with these")
     args = parser.parse_args(argv)
+    if not 0.0 <= args.rollout_mix <= 1.0:
+        parser.error("--rollout-mix must be in [0, 1]")
     jobs = grid_jobs(args.methods, args.trees, args.seeds, args.models) if args.episodes else []
+    jobs = [with_search(job, args.rollout_mix, args.widening) for job in jobs]
     log = EpisodeLog(args.out / "episodes.csv")
     tasks = tasks_for(jobs, args.episodes, args.first_seed, args.simulations, args.wave_size)
     pending = log.pending(tasks)

@@ -16,7 +16,7 @@ from pgp_planner.learning.checkpoint import load_checkpoint
 from pgp_planner.learning.guide import NetworkGuide
 from pgp_planner.learning.models import PolicyNetwork, ValueNetwork
 from pgp_planner.learning.pipeline import POLICY_FILE, VALUE_FILE
-from pgp_planner.pomcpow.hooks import RandomProposal
+from pgp_planner.pomcpow.hooks import MixedEvaluator, RandomProposal, RolloutEvaluator
 from pgp_planner.pomcpow.options import POMCPOWOptions
 from pgp_planner.pomcpow.search import POMCPOW
 
@@ -71,10 +71,11 @@ def _with_config(value: ValueNetwork, **changes: object) -> ValueNetwork:
 
 def run_guided_episode(seed: int, options: POMCPOWOptions,
                        networks: tuple[ValueNetwork, PolicyNetwork | None] | None,
-                       prior_fraction: float = 0.0) -> Episode:
+                       prior_fraction: float = 0.0, rollout_mix: float = 0.0) -> Episode:
     """One episode on the same problem as run_light_dark_episode(seed); networks None
     plans unguided (random proposals, rollouts); a None policy proposes at random;
-    prior_fraction of the policy's proposals come from the random proposal instead."""
+    prior_fraction of the policy's proposals come from the random proposal instead;
+    rollout_mix > 0 mixes a rollout's return into every leaf value (MixedEvaluator)."""
     setup = sample_light_dark(np.random.default_rng([seed, 0]))
     domain = setup.domain
     if networks is None:
@@ -82,5 +83,7 @@ def run_guided_episode(seed: int, options: POMCPOWOptions,
     else:
         guide = NetworkGuide(*networks, random_proposal=RandomProposal(domain),
                              prior_fraction=prior_fraction)
-        planner = POMCPOW(domain, options, proposal=guide, evaluator=guide)
+        evaluator = guide if not rollout_mix else MixedEvaluator(
+            guide, RolloutEvaluator(domain, options.discount), rollout_mix)
+        planner = POMCPOW(domain, options, proposal=guide, evaluator=evaluator)
     return run_episode(setup, planner, LightDarkFilter(domain), seed)

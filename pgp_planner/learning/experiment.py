@@ -47,6 +47,10 @@ class Job:
     (ValueConfig.failure_horizon) instead of the checkpoint's reading."""
     prior_fraction: float | None = None
     """Share of proposals drawn from the random sampler instead of the policy."""
+    rollout_mix: float | None = None
+    """Leaf value (1 - mix) V~ + mix * rollout return (hooks.MixedEvaluator) instead of V~."""
+    widening: tuple[float, float, float, float] | None = None
+    """(k_a, alpha_a, k_o, alpha_o) of progressive widening instead of hparams.WIDENING."""
 
 
 @dataclass(frozen=True)
@@ -82,8 +86,12 @@ def run_task(task: Task) -> dict[str, object]:
     options = method_options(job.method, task.simulations, wave)
     if job.exploration is not None:
         options = replace(options, exploration=job.exploration)
+    if job.widening is not None:
+        k_a, alpha_a, k_o, alpha_o = job.widening
+        options = replace(options, k_action=k_a, alpha_action=alpha_a, k_observation=k_o,
+                          alpha_observation=alpha_o)
     episode = run_guided_episode(task.episode_seed, options, networks,
-                                 job.prior_fraction or 0.0)
+                                 job.prior_fraction or 0.0, job.rollout_mix or 0.0)
     return {**asdict(job), "episode_seed": task.episode_seed,
             "simulations": task.simulations, "wave_size": wave,
             "success": int(episode.success), "steps": episode.steps,
@@ -110,6 +118,22 @@ def grid_jobs(methods: Iterable[str], trees: Iterable[int], seeds: Iterable[int]
         jobs += [Job(method, n, s, str(models / f"{method}_{n}_s{s}"))
                  for n in trees for s in seeds]
     return jobs
+
+
+def with_search(job: Job, rollout_mix: float = 0.0,
+                widening: tuple[float, float, float, float] | None = None) -> Job:
+    """job with a leaf value mixed with rollouts and / or other widening constants, named
+    in its variant ("mix0.5", "widen1-0.5-0.5-0.25"); unguided jobs are left as they are
+    (they roll out already, and keep the constants they are compared under)."""
+    if job.model_dir is None or (not rollout_mix and widening is None):
+        return job
+    names = [job.variant] if job.variant else []
+    if rollout_mix:
+        names.append(f"mix{rollout_mix:g}")
+    if widening is not None:
+        names.append("widen" + "-".join(f"{w:g}" for w in widening))
+    return replace(job, variant="_".join(names), rollout_mix=rollout_mix or None,
+                   widening=None if widening is None else tuple(map(float, widening)))
 
 
 def tasks_for(jobs: list[Job], episodes: int, first_seed: int, simulations: int,

@@ -13,11 +13,14 @@ import torch
 from pgp_planner.cli import evaluate_guided, plot_value_map, train
 from pgp_planner.evaluation_backends import run_jobs
 from pgp_planner.learning.checkpoint import load_checkpoint, save_checkpoint
+from pgp_planner.learning.episodes import UNGUIDED
 from pgp_planner.learning.experiment import (
     EpisodeLog,
     Job,
+    run_task,
     summarise_rows,
     tasks_for,
+    with_search,
     write_csv,
 )
 from pgp_planner.pomcpow.options import POMCPOWOptions
@@ -150,3 +153,25 @@ def run_row(job: Job, seed: int) -> dict[str, object]:
     """The CSV row run_task would write for job's episode seed (outcome made up)."""
     return {**asdict(job), "episode_seed": seed, "simulations": 100, "wave_size": 8,
             "success": 1, "steps": 12, "planning_time_s": 0.04, "planning_calls": 12}
+
+
+def test_search_variants_are_named_resumed_and_run(tmp_path: Path) -> None:
+    """with_search names a guided job's rollout mix and widening in its variant and leaves
+    unguided jobs alone; its rows resume from the CSV text; an episode under both runs
+    with the shipped networks and records what it ran under."""
+    shipped = Job("pgp", 100, 0, "models/light_dark/pgp_100_s0")
+    job = with_search(shipped, 0.5, (1.0, 0.5, 0.5, 0.25))
+    assert job.variant == "mix0.5_widen1-0.5-0.5-0.25"
+    assert (job.rollout_mix, job.widening) == (0.5, (1.0, 0.5, 0.5, 0.25))
+    assert with_search(shipped) == shipped
+    unguided = Job(UNGUIDED, 0, 0, None)
+    assert with_search(unguided, 0.5, (1.0, 0.5, 0.5, 0.25)) == unguided
+    log = EpisodeLog(tmp_path / "episodes.csv")
+    tasks = tasks_for([job, shipped], 1, 10_300, 20, 8)
+    row = run_task(tasks[0])
+    assert row["variant"] == job.variant and row["rollout_mix"] == 0.5
+    assert row["success"] in (0, 1) and 1 <= row["steps"] <= row["planning_calls"]
+    log.append(row)
+    assert EpisodeLog(log.path).pending(tasks) == tasks[1:]
+    with pytest.raises(SystemExit):
+        evaluate_guided.main(["--rollout-mix", "1.5", "--out", str(tmp_path)])
