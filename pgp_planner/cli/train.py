@@ -67,8 +67,11 @@ def main(argv: list[str] | None = None) -> None:
                         help="a preference policy's candidates: random actions of the "
                         "data, or (fetch) the tree node's other actions first")
     parser.add_argument("--sibling-pairs", type=float, default=0.0,
-                        help="(fetch) share of each preference value batch drawn as pairs "
-                        "of two actions tried at one tree node; 0: random pairs only")
+                        help="share of each preference value batch's loss on pairs of two "
+                        "actions tried at one tree node; 0: random pairs only")
+    parser.add_argument("--sibling-batch", type=int,
+                        help="sibling pairs drawn per value step (default: the share of "
+                        "--value-batch); a few dozen keep a light-dark step cheap")
     parser.add_argument("--reuse-value", action="store_true",
                         help="keep an existing <out>/value.pt and train only the policy")
     args = parser.parse_args(argv)
@@ -81,7 +84,8 @@ def main(argv: list[str] | None = None) -> None:
               "eval_size": args.eval_size}
     value = replace(value, **shared, batch_size=args.value_batch or value.batch_size,
                     learning_rate=args.lr or value.learning_rate,
-                    rows_per_step=args.rows_per_step, sibling_pairs=args.sibling_pairs)
+                    rows_per_step=args.rows_per_step, sibling_pairs=args.sibling_pairs,
+                    sibling_batch=args.sibling_batch)
     policy = replace(policy, **shared, batch_size=args.policy_batch or policy.batch_size,
                      learning_rate=args.lr or policy.learning_rate,
                      temperature=args.temperature, candidates=args.candidates,

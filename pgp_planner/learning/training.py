@@ -78,6 +78,12 @@ class TrainConfig:
     the search tried at one tree node, labels.SiblingPairSampler), the rest random pairs
     of the data; early stopping then scores the held-out pairs of both kinds in the same
     shares. 0 is the paper's loss on random pairs."""
+    sibling_batch: int | None = None
+    """Sibling pairs drawn per step, their loss still weighted by sibling_pairs; None:
+    round(sibling_pairs * batch_size), in place of as many random pairs. A sibling pair
+    is two whole prefixes, each its own pass, so light-dark's 1024 of a 2048-pair batch
+    cost 5.5 s a step against 0.1 s for the row batch (docs/learning.md); a few dozen
+    give the loss the same share at a fraction of the cost."""
     rows_per_step: int = 64
     """Trajectories per value step when a causal vector encoder scores all their prefixes
     in one pass (learning/row_batches.py); batch_size is then the pairs (or regressed
@@ -212,30 +218,35 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
         siblings = sibling_samplers(table, method, train_rows, val_rows, config)
         val_siblings = None if siblings is None else siblings[1].sample(config.eval_size,
                                                                         eval_rng)
-        n_siblings = round(config.sibling_pairs * config.batch_size)
+        n_random = config.batch_size - round(config.sibling_pairs * config.batch_size)
+        n_siblings = config.sibling_batch or config.batch_size - n_random
+        share = 1.0 - n_random / config.batch_size
 
         def step(rng: np.random.Generator) -> torch.Tensor:
             if by_rows:
                 rows = row_batch(table, draw_rows(successful, partner_rows,
                                                   config.rows_per_step, rng), endings)
                 scores = model.every_prefix(rows.batch)[rows.index, rows.position]
-                a, b, label = pairs_within(rows.prefixes, config.batch_size - n_siblings,
-                                           method, rng)
+                a, b, label = pairs_within(rows.prefixes, n_random, method, rng)
                 loss = bradley_terry(scores[a], scores[b],
                                      torch.as_tensor(label, dtype=torch.float32))
                 if siblings is None:
                     return loss
                 pairs = siblings[0].sample(n_siblings, rng)
                 first, second = pair_scores(model, table, pairs)
-                share = n_siblings / config.batch_size
                 return (1 - share) * loss + share * bradley_terry(
                     first, second, torch.as_tensor(pairs.label, dtype=torch.float32))
-            pairs = sampler.sample(config.batch_size - n_siblings, rng)
+            pairs = sampler.sample(n_random, rng)
             if siblings is not None:
                 pairs = join_pairs(pairs, siblings[0].sample(n_siblings, rng))
             first, second = pair_scores(model, table, pairs)
-            return bradley_terry(first, second, torch.as_tensor(pairs.label,
-                                                                dtype=torch.float32))
+            label = torch.as_tensor(pairs.label, dtype=torch.float32)
+            if siblings is None or config.sibling_batch is None:
+                return bradley_terry(first, second, label)
+            return ((1 - share) * bradley_terry(first[:n_random], second[:n_random],
+                                                label[:n_random])
+                    + share * bradley_terry(first[n_random:], second[n_random:],
+                                            label[n_random:]))
 
         def evaluate() -> dict[str, float]:
             metrics = pair_metrics(model, table, val_pairs)
@@ -279,6 +290,9 @@ def sibling_samplers(table: PrefixTable, method: str, train_rows: np.ndarray,
     None when config.sibling_pairs is 0."""
     if not 0.0 <= config.sibling_pairs <= 1.0:
         raise ValueError("sibling_pairs must be in [0, 1]")
+    if config.sibling_batch is not None and (config.sibling_batch < 1
+                                             or config.sibling_pairs == 0.0):
+        raise ValueError("sibling_batch must be a positive count, with sibling_pairs > 0")
     if config.sibling_pairs == 0.0:
         return None
     if not hasattr(table, "action_nodes"):

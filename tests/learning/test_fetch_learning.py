@@ -539,6 +539,9 @@ def test_a_preference_value_trains_on_sibling_pairs(table: FetchPrefixTable) -> 
     assert 0.0 <= metrics["sibling_accuracy"] <= 1.0
     assert metrics["score"] == pytest.approx(
         0.5 * metrics["pair_accuracy"] + 0.5 * metrics["sibling_accuracy"])
+    few = train_value(doubled, "pgp", replace(config, sibling_batch=2), value_config,
+                      progress=False)  # 2 sibling pairs a step, weighted as half the loss
+    assert few.steps_run == 3 and 0.0 <= few.best_metrics["sibling_accuracy"] <= 1.0
     with pytest.raises(ValueError, match="sibling_pairs"):
         train_value(doubled, "pgp", replace(config, sibling_pairs=1.5), value_config,
                     progress=False)

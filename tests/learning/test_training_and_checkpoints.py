@@ -66,9 +66,16 @@ def test_a_light_dark_value_trains_on_sibling_pairs() -> None:
     config = replace(quick(60), sibling_pairs=0.5)
     result = train_value(table, "pgp", config, tiny_value(), progress=False)
     assert result.best_metrics["sibling_accuracy"] > 0.9
+    few = train_value(table, "pgp", replace(config, sibling_batch=4), tiny_value(),
+                      progress=False)  # a few sibling pairs a step, the same loss share
+    assert few.best_metrics["sibling_accuracy"] > 0.9
     with pytest.raises(ValueError, match="sibling_pairs"):
         train_value(table, "pgp", replace(config, sibling_pairs=1.5), tiny_value(),
                     progress=False)
+    for bad in (replace(config, sibling_batch=0),
+                replace(config, sibling_pairs=0.0, sibling_batch=8)):
+        with pytest.raises(ValueError, match="sibling_batch"):
+            train_value(table, "pgp", bad, tiny_value(), progress=False)
 
 
 def test_igp_value_and_policy_losses_fall() -> None:
