@@ -4,9 +4,12 @@ Training holds out 10 % of the trajectories of every training tree (PrefixTable.
 so its early-stopping score measures rooms the network trained on. This scores value
 checkpoints on the trees of a data directory after the first --trained ones (other rooms):
 PGP / SF-PGP values by pair accuracy on PGP pairs, IGP values by MSE on return-to-go.
+With --siblings every value (IGP's too) is scored on sibling pairs instead: two actions
+tried at one tree node, the comparison the search makes (labels.SiblingPairSampler).
 
     .venv/bin/python scripts/value_accuracy_unseen_rooms.py --data runs/ld/spread_300 \
-        --trained 100 --trees 300 models/light_dark/pgp_100_s0 models/light_dark/igp_100_s0
+        --trained 100 --trees 300 models/light_dark/pgp_100_s0 models/light_dark/igp_100_s0 \
+        [--siblings]
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 import torch
 
 from pgp_planner.learning.checkpoint import load_checkpoint
-from pgp_planner.learning.labels import PairSampler, return_to_go
+from pgp_planner.learning.labels import PairSampler, SiblingPairSampler, return_to_go
 from pgp_planner.learning.losses import value_mse
 from pgp_planner.learning.prefixes import PrefixTable, Samples
 from pgp_planner.learning.training import pair_metrics, value_samples
@@ -34,11 +37,22 @@ def main() -> None:
     parser.add_argument("--trees", type=int, required=True, help="trees in --data to read")
     parser.add_argument("--size", type=int, default=4096, help="pairs or samples")
     parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--siblings", action="store_true",
+                        help="score every value on sibling pairs of one tree node")
     args = parser.parse_args()
     torch.set_num_threads(1)
     table = PrefixTable.load(args.data, args.trees)
     trained_rows = sum(f.simulations for f in TreeDataset(args.data).files[:args.trained])
     rows = np.arange(trained_rows, len(table))  # one row per simulation, trees in order
+    if args.siblings:
+        samples = table.samples(rows, "action")
+        sampler = SiblingPairSampler(samples, *table.action_nodes(samples), "pgp")
+        pairs = sampler.sample(args.size, np.random.default_rng(args.seed))
+        for directory in args.models:
+            model, _ = load_checkpoint(directory / "value.pt")
+            accuracy = pair_metrics(model, table, pairs)["pair_accuracy"]
+            print(f"{directory}: sibling accuracy on unseen rooms {accuracy:.3f}")
+        return
     by_method: dict[str, Samples] = {}  # one sample set per method, read once
     for directory in args.models:
         model, meta = load_checkpoint(directory / "value.pt")
