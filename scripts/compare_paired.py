@@ -4,7 +4,9 @@ Reads episodes.csv files of pgp_planner.cli.evaluate_guided (or ablate_light_dar
 labels each row "<label>:<method>" from a LABEL=CSV argument, and prints per label and
 method: pooled success [Wilson 95%], steps of successful episodes, per training seed the
 solved count, and exact McNemar tests (paired by training seed and episode seed, or by
-episode seed alone when the other side has one training seed, e.g. unguided).
+episode seed alone when the other side has one training seed, e.g. unguided) with the
+mean step difference [95% t] over the pairs both sides solve, the fair comparison of
+episode length (the pooled means cover different rooms).
 
     .venv/bin/python scripts/compare_paired.py new=runs/ld/x/episodes.csv \
         old=runs/ld/test_100/episodes.csv old=runs/ld/test_100_s12/episodes.csv \
@@ -54,16 +56,21 @@ def main() -> None:
         mine, other = outcome[a], outcome[b]
         other_seeds = {k[0] for k in other}
         only_a = only_b = n = 0
-        for (seed, episode), (s, _) in mine.items():
+        step_differences: list[int] = []
+        for (seed, episode), (s, steps) in mine.items():
             key = (seed, episode) if len(other_seeds) > 1 else (next(iter(other_seeds)), episode)
             if key not in other:
                 continue
             n += 1
-            t = other[key][0]
+            t, other_steps = other[key]
             only_a += s and not t
             only_b += t and not s
+            if s and t:
+                step_differences.append(steps - other_steps)
+        both = (f"; steps where both succeed ({len(step_differences)}): {a} minus {b} "
+                f"{mean_interval(step_differences)}" if len(step_differences) > 1 else "")
         print(f"{a} vs {b} ({n} paired episodes): +{only_a} / -{only_b}, exact McNemar "
-              f"p = {mcnemar_exact(only_a, only_b):.2g}")
+              f"p = {mcnemar_exact(only_a, only_b):.2g}{both}")
 
 
 if __name__ == "__main__":
