@@ -39,32 +39,33 @@ HORIZON = LightDarkConfig().horizon
 
 
 def variants(pgp: str, igp: str, trees: int, reward_map: tuple[float, float],
-             chosen: list[str]) -> list[Job]:
-    """The ablation jobs, by name."""
+             chosen: list[str], train_seed: int = 0) -> list[Job]:
+    """The ablation jobs, by name; train_seed labels the networks' rows in the CSV."""
     scale, offset = reward_map
     table = {
-        "unguided": Job(UNGUIDED, 0, 0, None),
-        "pgp": Job("pgp", trees, 0, pgp),
-        "igp": Job("igp", trees, 0, igp),
-        "pgp_value_igp_policy": Job("pgp", trees, 0, pgp, "igp_policy", policy_dir=igp),
-        "igp_value_pgp_policy": Job("igp", trees, 0, igp, "pgp_policy", policy_dir=pgp),
-        "pgp_value_random_policy": Job("pgp", trees, 0, pgp, "random_policy",
+        "unguided": Job(UNGUIDED, 0, train_seed, None),
+        "pgp": Job("pgp", trees, train_seed, pgp),
+        "igp": Job("igp", trees, train_seed, igp),
+        "pgp_value_igp_policy": Job("pgp", trees, train_seed, pgp, "igp_policy", policy_dir=igp),
+        "igp_value_pgp_policy": Job("igp", trees, train_seed, igp, "pgp_policy", policy_dir=pgp),
+        "pgp_value_random_policy": Job("pgp", trees, train_seed, pgp, "random_policy",
                                        policy_dir=RANDOM),
-        "igp_value_random_policy": Job("igp", trees, 0, igp, "random_policy",
+        "igp_value_random_policy": Job("igp", trees, train_seed, igp, "random_policy",
                                        policy_dir=RANDOM),
-        "pgp_c50": Job("pgp", trees, 0, pgp, "c50", exploration=50.0),
-        "pgp_reward_map": Job("pgp", trees, 0, pgp, "reward_map", exploration=50.0,
+        "pgp_c50": Job("pgp", trees, train_seed, pgp, "c50", exploration=50.0),
+        "pgp_reward_map": Job("pgp", trees, train_seed, pgp, "reward_map", exploration=50.0,
                               value_scale=scale, value_offset=offset),
-        "pgp_reward_map_random_policy": Job("pgp", trees, 0, pgp, "reward_map_random_policy",
-                                            policy_dir=RANDOM, exploration=50.0,
-                                            value_scale=scale, value_offset=offset),
-        "pgp_horizon": Job("pgp", trees, 0, pgp, "horizon", failure_horizon=HORIZON),
-        "pgp_prior25": Job("pgp", trees, 0, pgp, "prior25", prior_fraction=0.25),
-        "pgp_prior50": Job("pgp", trees, 0, pgp, "prior50", prior_fraction=0.5),
-        "pgp_horizon_prior25": Job("pgp", trees, 0, pgp, "horizon_prior25",
+        "pgp_reward_map_random_policy": Job("pgp", trees, train_seed, pgp,
+                                            "reward_map_random_policy", policy_dir=RANDOM,
+                                            exploration=50.0, value_scale=scale,
+                                            value_offset=offset),
+        "pgp_horizon": Job("pgp", trees, train_seed, pgp, "horizon", failure_horizon=HORIZON),
+        "pgp_prior25": Job("pgp", trees, train_seed, pgp, "prior25", prior_fraction=0.25),
+        "pgp_prior50": Job("pgp", trees, train_seed, pgp, "prior50", prior_fraction=0.5),
+        "pgp_horizon_prior25": Job("pgp", trees, train_seed, pgp, "horizon_prior25",
                                    failure_horizon=HORIZON, prior_fraction=0.25),
-        "igp_prior25": Job("igp", trees, 0, igp, "prior25", prior_fraction=0.25),
-        "igp_prior50": Job("igp", trees, 0, igp, "prior50", prior_fraction=0.5),
+        "igp_prior25": Job("igp", trees, train_seed, igp, "prior25", prior_fraction=0.25),
+        "igp_prior50": Job("igp", trees, train_seed, igp, "prior50", prior_fraction=0.5),
     }
     return [table[name] for name in chosen]
 
@@ -93,21 +94,26 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--simulations", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--train-seed", type=int, default=0,
+                        help="the networks' training seed, written to the CSV so that runs "
+                             "for several seeds pool in compare_paired.py")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     table = PrefixTable.load(args.data, args.trees)
     value, _ = load_networks(Path(args.pgp))
     reward_map = fit_reward_map(value, table, np.arange(len(table)))
     print(f"PGP reward map: return ~ {reward_map[0]:.2f} * V~ + {reward_map[1]:.2f}")
-    jobs = variants(args.pgp, args.igp, args.trees, reward_map, args.variants)
+    jobs = variants(args.pgp, args.igp, args.trees, reward_map, args.variants,
+                    args.train_seed)
     for item in args.policy:
         name, directory = item.split("=", 1)
         mapped = ({"exploration": 50.0, "value_scale": reward_map[0],
                    "value_offset": reward_map[1]} if args.policy_reward_map else {})
         suffix = "_reward_map" if args.policy_reward_map else ""
-        jobs.append(Job("pgp", args.trees, 0, args.pgp, f"policy_{name}{suffix}",
+        jobs.append(Job("pgp", args.trees, args.train_seed, args.pgp, f"policy_{name}{suffix}",
                         policy_dir=directory, **mapped))
-    base = [Job("pgp", args.trees, 0, args.pgp), Job("igp", args.trees, 0, args.igp)]
+    base = [Job("pgp", args.trees, args.train_seed, args.pgp),
+            Job("igp", args.trees, args.train_seed, args.igp)]
     jobs += [with_search(job, rollout_mix=mix) for mix in args.rollout_mix for job in base]
     for spec in args.widening:
         widening = tuple(float(w) for w in spec.split(","))
