@@ -14,10 +14,12 @@ write after every simulation. Given a seed the result does not depend on schedul
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import multiprocessing
 import multiprocessing.synchronize
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -53,6 +55,8 @@ PARENT_CHECK_S = 1.0
 """How often a worker checks that the process that started it is alive."""
 POLL_S = 0.05
 """How often the waiting call checks cancel and publishes feedback."""
+READY_TIMEOUT_S = 300.0
+"""How long a started worker waits for the others to build their planners."""
 
 
 class WorkerLostError(PlannerError):
@@ -63,10 +67,18 @@ _worker: dict[str, object] = {}
 
 
 def _initialise(config: PlannerConfig, fetch_config: FetchConfig | None,
-                stop: multiprocessing.synchronize.Event, progress: object) -> None:
+                stop: multiprocessing.synchronize.Event, progress: object,
+                started: multiprocessing.synchronize.Barrier) -> None:
     """Build the worker's planner and load every configured method's networks; the
     worker ends itself when the planner's process is gone (a killed node leaves no
-    orphans: the pool's own shutdown never comes then)."""
+    orphans: the pool's own shutdown never comes then). A worker ignores SIGINT and
+    SIGTERM: Ctrl-C reaches the whole process group, and a worker that died of it would
+    leave the node's orderly shutdown (cancel, then the pool's) a broken pool to wait on.
+    At exit a worker skips the interpreter's teardown (torch, PyBullet, OMPL: 3.5 s of
+    the pool's shutdown, 0.2 s without), after multiprocessing has flushed its queues."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    atexit.register(os._exit, 0)
     threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True,
                      name="parent-watch").start()
     planner = FetchPlanner(replace(config, workers=1), fetch_config)
@@ -74,7 +86,7 @@ def _initialise(config: PlannerConfig, fetch_config: FetchConfig | None,
         if getattr(config, f"model_{method}"):
             with contextlib.suppress(ModelUnavailableError):  # a request gets the reason
                 planner.guide(method)
-    _worker.update(planner=planner, stop=stop, progress=progress)
+    _worker.update(planner=planner, stop=stop, progress=progress, started=started)
 
 
 def _exit_with_parent(parent: int) -> None:
@@ -84,6 +96,10 @@ def _exit_with_parent(parent: int) -> None:
 
 
 def _ready() -> bool:
+    """Returns once every worker has built its planner: a worker waiting here takes no
+    other job, so the pool's N calls run on N distinct workers."""
+    started: multiprocessing.synchronize.Barrier = _worker["started"]  # type: ignore[assignment]
+    started.wait(READY_TIMEOUT_S)
     return True
 
 
@@ -143,10 +159,13 @@ class ParallelFetchPlanner:
         return [process.pid for process in self._pool._processes.values()]
 
     def _start_pool(self) -> ProcessPoolExecutor:
-        """Spawn the workers and wait until each has built its planner."""
+        """Spawn the workers and wait until each has built its planner (the pool spawns
+        on demand, so without the barrier two start-up calls could both run on the first
+        worker and the node would serve while the second still loads)."""
         pool = ProcessPoolExecutor(
             self.config.workers, mp_context=self._context, initializer=_initialise,
-            initargs=(self.config, self.fetch_config, self._stop, self._progress))
+            initargs=(self.config, self.fetch_config, self._stop, self._progress,
+                      self._context.Barrier(self.config.workers)))
         for job in [pool.submit(_ready) for _ in range(self.config.workers)]:
             job.result()
         return pool
