@@ -27,7 +27,8 @@ RANDOM = "random"
 
 def method_options(method: str, simulations: int, wave_size: int = 1,
                    virtual_loss: float = 1.0) -> POMCPOWOptions:
-    """Search options of a method: c = 20 (PGP, SF-PGP) or 50 (IGP, unguided)."""
+    """Search options of a method: its UCB constant (hparams; 50 for every light-dark
+    method) and the shared widening."""
     exploration = (hparams.UNGUIDED_EXPLORATION if method == UNGUIDED
                    else hparams.SETTINGS[method].exploration)
     k_a, alpha_a, k_o, alpha_o = hparams.WIDENING
