@@ -95,12 +95,12 @@ def _exit_with_parent(parent: int) -> None:
     os._exit(0)
 
 
-def _ready() -> bool:
-    """Returns once every worker has built its planner: a worker waiting here takes no
-    other job, so the pool's N calls run on N distinct workers."""
+def _ready() -> int:
+    """Returns this worker's pid once every worker has built its planner: a worker
+    waiting here takes no other job, so the pool's N calls run on N distinct workers."""
     started: multiprocessing.synchronize.Barrier = _worker["started"]  # type: ignore[assignment]
     started.wait(READY_TIMEOUT_S)
-    return True
+    return os.getpid()
 
 
 def _plan_share(request: PlanRequest, root_actions: list, index: int, seed: int,
@@ -158,6 +158,10 @@ class ParallelFetchPlanner:
         """The worker processes' ids (for supervision and tests)."""
         return [process.pid for process in self._pool._processes.values()]
 
+    def ready_pids(self) -> list[int]:
+        """The ids of the workers that reported a built planner before the pool served."""
+        return list(self._ready_pids)
+
     def _start_pool(self) -> ProcessPoolExecutor:
         """Spawn the workers and wait until each has built its planner (the pool spawns
         on demand, so without the barrier two start-up calls could both run on the first
@@ -166,8 +170,12 @@ class ParallelFetchPlanner:
             self.config.workers, mp_context=self._context, initializer=_initialise,
             initargs=(self.config, self.fetch_config, self._stop, self._progress,
                       self._context.Barrier(self.config.workers)))
-        for job in [pool.submit(_ready) for _ in range(self.config.workers)]:
-            job.result()
+        self._ready_pids = sorted(job.result() for job in
+                                  [pool.submit(_ready) for _ in range(self.config.workers)])
+        if len(set(self._ready_pids)) != self.config.workers:
+            pool.shutdown(cancel_futures=True)
+            raise WorkerLostError(f"only {len(set(self._ready_pids))} of "
+                                  f"{self.config.workers} planning workers started")
         return pool
 
     def plan(self, request: PlanRequest, should_stop: Callable[[], bool] | None = None,

@@ -50,6 +50,12 @@ def _roots(result) -> list[tuple[str, int]]:
     return [(c.action.kind, c.visits) for c in result.root_children]
 
 
+def test_the_pool_serves_only_once_every_worker_has_built_its_planner(planner) -> None:
+    ready = planner.ready_pids()
+    assert len(set(ready)) == CONFIG.workers
+    assert ready == sorted(planner.worker_pids())
+
+
 def test_a_guided_call_on_two_workers_is_fixed_by_its_seed(planner, start_request) -> None:
     progress: list[Progress] = []
     first = planner.plan(start_request, on_progress=progress.append)
@@ -106,6 +112,8 @@ def test_a_dead_worker_fails_the_call_and_the_pool_is_rebuilt(start_request) -> 
             planner.plan(request)
         killer.join()
         assert planner.plan(start_request).simulations == 8
+        assert planner.ready_pids() == sorted(planner.worker_pids())
+        assert workers[-1] not in planner.ready_pids()
     finally:
         planner.close()
     assert not [p for p in multiprocessing.active_children() if p.pid in workers]
