@@ -1,10 +1,10 @@
 """Why does guidance help or mislead? Light-dark ablations on validation episode seeds.
 
 Each variant changes one thing of PGP or IGP (the other method's policy, the random
-proposal, the UCB constant, the value in reward units) and runs on the same episode
-seeds as unguided search and the two methods as specified; prints success [Wilson 95%]
-and exact McNemar p against unguided and against PGP, and writes episodes.csv and
-summary.csv.
+proposal, the UCB constant, the value in reward units, a success's return read from V~)
+and runs on the same episode seeds as unguided search and the two methods as specified;
+prints success [Wilson 95%] and exact McNemar p against unguided and against PGP, and
+writes episodes.csv and summary.csv.
 
     .venv/bin/python scripts/ablate_light_dark.py --pgp runs/ld/models/pgp_100_w64_s0 \
         --igp runs/ld/models/igp_100_w64_s0 --data runs/ld/spread_300 --trees 100 \
@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from pgp_planner.domains.light_dark import LightDarkConfig
 from pgp_planner.evaluation_backends import run_jobs
-from pgp_planner.learning.calibration import fit_reward_map
+from pgp_planner.learning.calibration import fit_reward_map, fit_success_return
 from pgp_planner.learning.episodes import RANDOM, UNGUIDED, load_networks
 from pgp_planner.learning.experiment import (
     Job,
@@ -39,7 +39,8 @@ HORIZON = LightDarkConfig().horizon
 
 
 def variants(pgp: str, igp: str, trees: int, reward_map: tuple[float, float],
-             chosen: list[str], train_seed: int = 0) -> list[Job]:
+             chosen: list[str], train_seed: int = 0,
+             success_return: tuple[float, float, float] | None = None) -> list[Job]:
     """The ablation jobs, by name; train_seed labels the networks' rows in the CSV."""
     scale, offset = reward_map
     table = {
@@ -60,6 +61,8 @@ def variants(pgp: str, igp: str, trees: int, reward_map: tuple[float, float],
                                             exploration=50.0, value_scale=scale,
                                             value_offset=offset),
         "pgp_horizon": Job("pgp", trees, train_seed, pgp, "horizon", failure_horizon=HORIZON),
+        "pgp_success_return": Job("pgp", trees, train_seed, pgp, "success_return",
+                                  success_return=success_return),
         "pgp_prior25": Job("pgp", trees, train_seed, pgp, "prior25", prior_fraction=0.25),
         "pgp_prior50": Job("pgp", trees, train_seed, pgp, "prior50", prior_fraction=0.5),
         "pgp_horizon_prior25": Job("pgp", trees, train_seed, pgp, "horizon_prior25",
@@ -103,8 +106,10 @@ def main() -> None:
     value, _ = load_networks(Path(args.pgp))
     reward_map = fit_reward_map(value, table, np.arange(len(table)))
     print(f"PGP reward map: return ~ {reward_map[0]:.2f} * V~ + {reward_map[1]:.2f}")
+    success_return = fit_success_return(value, table, np.arange(len(table)))
+    print("PGP success return: min({1:.2f} + {0:.2f} * V~, {2:.0f})".format(*success_return))
     jobs = variants(args.pgp, args.igp, args.trees, reward_map, args.variants,
-                    args.train_seed)
+                    args.train_seed, success_return)
     for item in args.policy:
         name, directory = item.split("=", 1)
         mapped = ({"exploration": 50.0, "value_scale": reward_map[0],

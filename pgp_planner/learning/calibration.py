@@ -74,6 +74,21 @@ def fit_success_link(model: ValueNetwork, table: PrefixTable, rows: np.ndarray,
             "failure_mean": float(lost)}
 
 
+def fit_success_return(model: ValueNetwork, table: PrefixTable, rows: np.ndarray,
+                       samples: int = 20_000, seed: int = 0) -> tuple[float, float, float]:
+    """(slope, intercept, ceiling) of the least-squares line return-to-go ~ intercept +
+    slope * V~(h) over the successful observation-ending prefixes of rows, and their
+    highest return-to-go (ValueConfig.success_return): how much sooner a higher-scored
+    success arrives, which the successes' mean of fit_success_link leaves out."""
+    scores, prefixes = _scored_prefixes(model, table, rows, samples, seed)
+    won = prefixes.success
+    if won.sum() < 2:
+        raise ValueError("the success return needs at least two successful prefixes")
+    rtg = return_to_go(won, prefixes.remaining)[won]
+    slope, intercept = np.polyfit(scores[won], rtg, 1)
+    return float(slope), float(intercept), float(rtg.max())
+
+
 def in_reward_units(model: ValueNetwork, table: PrefixTable) -> dict[str, float]:
     """Set model's search output to the expected return-to-go under the success link
     fitted on every row of table (fit_success_link), and return the fit: the search sums

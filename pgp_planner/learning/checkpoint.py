@@ -37,8 +37,9 @@ def _config(kind: str, config: dict[str, Any]) -> ValueConfig | PolicyConfig:
         encoder["image_channels"] = tuple(encoder["image_channels"])
     encoder.setdefault("causal", False)  # checkpoints made before the flag attend both ways
     fields["encoder"] = HistoryEncoderConfig(**encoder)
-    if fields.get("success_link") is not None:
-        fields["success_link"] = tuple(fields["success_link"])
+    for name in ("success_link", "success_return"):
+        if fields.get(name) is not None:
+            fields[name] = tuple(fields[name])
     return ValueConfig(**fields) if kind == "value" else PolicyConfig(**fields)
 
 

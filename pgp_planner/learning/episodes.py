@@ -62,6 +62,15 @@ def with_failure_horizon(value: ValueNetwork, horizon: int) -> ValueNetwork:
     return _with_config(value, failure_horizon=horizon)
 
 
+def with_success_return(value: ValueNetwork,
+                        fit: tuple[float, float, float]) -> ValueNetwork:
+    """A copy of value whose success link reads a success's return-to-go from its score
+    (ValueConfig.success_return, calibration.fit_success_return)."""
+    if value.config.success_link is None:
+        raise ValueError("a success return needs a value with a success link")
+    return _with_config(value, success_return=tuple(fit))
+
+
 def _with_config(value: ValueNetwork, **changes: object) -> ValueNetwork:
     """A copy of value (same weights) whose config has changes."""
     copy = ValueNetwork(value.config)

@@ -21,6 +21,7 @@ from pgp_planner.learning.episodes import (
     run_guided_episode,
     with_failure_horizon,
     with_output,
+    with_success_return,
 )
 from pgp_planner.stats import Interval, mean_interval, wilson_interval
 
@@ -45,6 +46,9 @@ class Job:
     failure_horizon: int | None = None
     """Read failures' return-to-go as -(horizon - steps) under the success link
     (ValueConfig.failure_horizon) instead of the checkpoint's reading."""
+    success_return: tuple[float, float, float] | None = None
+    """Read a success's return-to-go as min(intercept + slope * score, ceiling)
+    (ValueConfig.success_return) instead of the successes' mean."""
     prior_fraction: float | None = None
     """Share of proposals drawn from the random sampler instead of the policy."""
     rollout_mix: float | None = None
@@ -80,6 +84,8 @@ def run_task(task: Task) -> dict[str, object]:
             value = with_output(value, job.value_scale, job.value_offset)
         if job.failure_horizon is not None:
             value = with_failure_horizon(value, job.failure_horizon)
+        if job.success_return is not None:
+            value = with_success_return(value, job.success_return)
         networks = (value, policy)
     # waves only batch network calls; unguided rollouts run one by one (exact POMCPOW)
     wave = 1 if job.model_dir is None else task.wave_size

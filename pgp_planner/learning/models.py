@@ -144,6 +144,12 @@ class ValueConfig:
     """With a success link: a failure's return-to-go is -(horizon - steps taken), not the
     failures' mean, so a failing branch costs the same whatever its depth in the tree (as
     the in-tree -1 rewards plus IGP's regressed value do); None: the mean (offset)."""
+    success_return: tuple[float, float, float] | None = None
+    """(slope, intercept, ceiling): with a success link, a success's return-to-go is read
+    as min(intercept + slope * score, ceiling), not the successes' mean, so that among
+    likely successes the search prefers the nearer one (preference labels rank a shorter
+    success above a longer one; calibration.fit_success_return fits the line on the
+    successful prefixes); None: the mean (scale + offset)."""
 
     def in_search(self, scores: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
         """The values search adds to its in-tree rewards, from raw scores (steps: actions
@@ -152,12 +158,16 @@ class ValueConfig:
             return scores * self.output_scale + self.output_offset
         a, b = self.success_link
         success = 1.0 / (1.0 + np.exp(-(a * scores + b)))
+        success_return: float | np.ndarray = self.output_scale + self.output_offset
+        if self.success_return is not None:
+            slope, intercept, ceiling = self.success_return
+            success_return = np.minimum(intercept + slope * scores, ceiling)
         if self.failure_horizon is None:
-            return success * self.output_scale + self.output_offset
-        if steps is None:
+            failure: float | np.ndarray = self.output_offset
+        elif steps is None:
             raise ValueError("a horizon-aware success link needs each history's steps")
-        failure = -(self.failure_horizon - np.asarray(steps, dtype=np.float64))
-        success_return = self.output_scale + self.output_offset
+        else:
+            failure = -(self.failure_horizon - np.asarray(steps, dtype=np.float64))
         return success * success_return + (1.0 - success) * failure
 
 

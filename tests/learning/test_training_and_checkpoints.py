@@ -13,6 +13,7 @@ import torch
 from pgp_planner.learning.calibration import (
     fit_reward_map,
     fit_success_link,
+    fit_success_return,
     in_reward_units,
     with_success_link,
 )
@@ -195,3 +196,35 @@ def test_success_link_is_calibrated_in_the_large_and_round_trips(tmp_path: Path)
     loaded, _ = load_checkpoint(path)
     assert loaded.config.success_link == model.config.success_link
     assert np.allclose(loaded.config.in_search(grid), values)
+
+
+def test_a_success_return_read_from_the_score_favours_the_nearer_success(
+        tmp_path: Path) -> None:
+    """fit_success_return is the least-squares line of the successful prefixes' return-to-go
+    on the raw score, capped at their best; under it a success's worth rises with the score
+    (where the successes' mean gives every success the same worth), the failures keep
+    their mean, and the reading survives a checkpoint."""
+    table = sided_table()
+    model = train_value(table, "pgp", quick(60), tiny_value(), progress=False).model
+    link = in_reward_units(model, table)
+    prefixes = table.samples(np.arange(len(table)), "observation")
+    with torch.no_grad():
+        raw = model(table.batch(prefixes)).double().numpy()
+    won = prefixes.success
+    rtg = return_to_go(won, prefixes.remaining)[won]
+    slope, intercept, ceiling = fit_success_return(model, table, np.arange(len(table)))
+    assert (slope, intercept) == pytest.approx(tuple(np.polyfit(raw[won], rtg, 1)))
+    assert ceiling == rtg.max()
+    config = replace(model.config, success_return=(2.0, 90.0, 99.0))
+    scores = np.array([0.0, 1.0, 10.0])
+    p = 1.0 / (1.0 + np.exp(-(link["a"] * scores + link["b"])))
+    expected = p * np.minimum(90.0 + 2.0 * scores, 99.0) + (1 - p) * link["failure_mean"]
+    np.testing.assert_allclose(config.in_search(scores), expected)
+    sure = replace(config, success_link=(0.0, 50.0))  # P(success) = 1 everywhere
+    assert np.all(np.diff(sure.in_search(scores)) > 0)
+    assert np.ptp(replace(sure, success_return=None).in_search(scores)) == 0.0
+    model.config = config
+    path = save_checkpoint(tmp_path / "value.pt", model, method="pgp", seed=0, data={},
+                           training={"success_link": link})
+    loaded, _ = load_checkpoint(path)
+    assert loaded.config.success_return == (2.0, 90.0, 99.0)
