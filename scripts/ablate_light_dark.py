@@ -106,8 +106,11 @@ def main() -> None:
     value, _ = load_networks(Path(args.pgp))
     reward_map = fit_reward_map(value, table, np.arange(len(table)))
     print(f"PGP reward map: return ~ {reward_map[0]:.2f} * V~ + {reward_map[1]:.2f}")
-    success_return = fit_success_return(value, table, np.arange(len(table)))
-    print("PGP success return: min({1:.2f} + {0:.2f} * V~, {2:.0f})".format(*success_return))
+    success_return = None
+    if "pgp_success_return" in args.variants:  # scores every prefix again: only when asked
+        success_return = fit_success_return(value, table, np.arange(len(table)))
+        print("PGP success return: min({1:.2f} + {0:.2f} * V~, {2:.0f})"
+              .format(*success_return))
     jobs = variants(args.pgp, args.igp, args.trees, reward_map, args.variants,
                     args.train_seed, success_return)
     for item in args.policy:
