@@ -103,9 +103,13 @@ class HistoryEncoder(nn.Module):
         last = batch.mask.sum(dim=1) - 1
         return x[torch.arange(len(x), device=x.device), last]
 
-    def every_token(self, batch: TokenBatch) -> torch.Tensor:
+    def every_token(self, batch: TokenBatch, positions: torch.Tensor | None = None,
+                    blocked: torch.Tensor | None = None) -> torch.Tensor:
         """(B, T, width) output at every token; with causal attention the output at token
-        i is the summary of the prefix that ends there."""
+        i is the summary of the prefix that ends there. positions (B, T) and blocked
+        (B, T, T), True where a token must not attend, replace the token indices and the
+        causal mask: two alternative last tokens then share one pass over their common
+        prefix (row_batches.sibling_scores)."""
         values, kinds, mask = batch.values, batch.kinds, batch.mask
         if values.shape[1] > self.config.max_tokens:
             raise ValueError(f"{values.shape[1]} tokens, at most {self.config.max_tokens}")
@@ -115,8 +119,13 @@ class HistoryEncoder(nn.Module):
         else:  # each distinct image is encoded once, then gathered into its tokens
             observed = self.observation_in(batch.images)[batch.image_index.clamp_min(0)]
         x = torch.where(is_action, self.action_in(values), observed)
-        positions = torch.arange(values.shape[1], device=values.device)
+        if positions is None:
+            positions = torch.arange(values.shape[1], device=values.device)
         x = self.dropout(x + self.kind(kinds) + self.position(positions))
+        if blocked is not None:
+            return self.norm(self.transformer(
+                x, mask=blocked.repeat_interleave(self.config.heads, dim=0),
+                src_key_padding_mask=~mask))
         causal = (torch.ones(values.shape[1], values.shape[1], dtype=torch.bool,
                              device=values.device).triu(1) if self.config.causal else None)
         return self.norm(self.transformer(x, mask=causal, src_key_padding_mask=~mask,

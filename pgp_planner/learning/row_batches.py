@@ -17,10 +17,10 @@ import numpy as np
 import torch
 
 from pgp_planner.learning.incremental import Extension, PrefixCache
-from pgp_planner.learning.labels import draw_pairs
+from pgp_planner.learning.labels import Pairs, draw_pairs
 from pgp_planner.learning.models import ValueNetwork
 from pgp_planner.learning.prefixes import PrefixTable, Samples, join_samples
-from pgp_planner.learning.tokens import TokenBatch, from_arrays
+from pgp_planner.learning.tokens import ACTION, TokenBatch, from_arrays
 
 
 @dataclass
@@ -92,3 +92,37 @@ def candidate_scores(q_network: ValueNetwork, table: PrefixTable, samples: Sampl
                   for i in range(count) for j in range(k)])
     scores = q_network.head(cache.summaries(range(count, count + count * k))).squeeze(-1)
     return scores.view(count, k)
+
+
+def sibling_scores(model: ValueNetwork, table: PrefixTable,
+                   pairs: Pairs) -> tuple[torch.Tensor, torch.Tensor]:
+    """Q~(h, a) and Q~(h, a') of sibling pairs (one history h, two actions) in one pass
+    of len(pairs) rows: h, a, a', where a' sits at a's position and attends to h and
+    itself only. That equals scoring the two prefixes apart (causal encoders; the same
+    in eval mode up to float rounding) at about half the tokens: light-dark's sibling
+    pairs were three quarters of a sibling-pair value step."""
+    first, second = pairs.first, pairs.second
+    length = first.length
+    if np.any(second.length != length) or np.any(length % 2) or np.any(length < 2):
+        raise ValueError("sibling pairs are two (h, a) prefixes of one length")
+    longest = int(length.max())
+    history = np.arange(longest)[None, :] < (length - 1)[:, None]
+    a_tokens = table.tokens[first.row, :longest]
+    if not np.array_equal(np.where(history[..., None], a_tokens, 0.0),
+                          np.where(history[..., None], table.tokens[second.row, :longest],
+                                   0.0)):
+        raise ValueError("a sibling pair's prefixes differ before their last action")
+    rows = np.arange(len(length))
+    values = np.zeros((len(length), longest + 1, a_tokens.shape[-1]), np.float32)
+    values[:, :longest] = a_tokens
+    values[rows, length] = table.tokens[second.row, length - 1]
+    mask = np.arange(longest + 1)[None, :] <= length[:, None]
+    batch = from_arrays(values, mask)
+    batch.kinds[rows, length] = ACTION
+    positions = torch.arange(longest + 1).repeat(len(length), 1)
+    positions[rows, length] = torch.from_numpy(length - 1)
+    blocked = torch.ones(longest + 1, longest + 1, dtype=torch.bool).triu(1).repeat(
+        len(length), 1, 1)
+    blocked[rows, length, length - 1] = True
+    scores = model.head(model.encoder.every_token(batch, positions, blocked)).squeeze(-1)
+    return scores[rows, length - 1], scores[rows, length]

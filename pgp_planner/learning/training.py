@@ -37,6 +37,7 @@ from pgp_planner.learning.row_batches import (
     draw_rows,
     pairs_within,
     row_batch,
+    sibling_scores,
 )
 
 
@@ -175,11 +176,15 @@ def pair_scores(model: ValueNetwork, table: PrefixTable,
     return model(table.batch(pairs.first)), model(table.batch(pairs.second))
 
 
-def pair_metrics(model: ValueNetwork, table: PrefixTable, pairs: Pairs) -> dict[str, float]:
+PairScorer = Callable[[ValueNetwork, PrefixTable, Pairs], tuple[torch.Tensor, torch.Tensor]]
+
+
+def pair_metrics(model: ValueNetwork, table: PrefixTable, pairs: Pairs,
+                 scorer: PairScorer = pair_scores) -> dict[str, float]:
     """Held-out Bradley-Terry loss and accuracy on the decisive (non-tie) pairs."""
     model.eval()
     with torch.no_grad():
-        first, second = pair_scores(model, table, pairs)
+        first, second = scorer(model, table, pairs)
         label = torch.as_tensor(pairs.label, dtype=torch.float32)
         loss = bradley_terry(first, second, label).item()
     decisive = pairs.label != 0.5
@@ -221,6 +226,7 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
         n_random = config.batch_size - round(config.sibling_pairs * config.batch_size)
         n_siblings = config.sibling_batch or config.batch_size - n_random
         share = 1.0 - n_random / config.batch_size
+        sibling_scorer: PairScorer = sibling_scores if by_rows else pair_scores
 
         def step(rng: np.random.Generator) -> torch.Tensor:
             if by_rows:
@@ -233,7 +239,7 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
                 if siblings is None:
                     return loss
                 pairs = siblings[0].sample(n_siblings, rng)
-                first, second = pair_scores(model, table, pairs)
+                first, second = sibling_scorer(model, table, pairs)
                 return (1 - share) * loss + share * bradley_terry(
                     first, second, torch.as_tensor(pairs.label, dtype=torch.float32))
             pairs = sampler.sample(n_random, rng)
@@ -252,7 +258,7 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
             metrics = pair_metrics(model, table, val_pairs)
             if val_siblings is None:
                 return metrics
-            sibling = pair_metrics(model, table, val_siblings)
+            sibling = pair_metrics(model, table, val_siblings, sibling_scorer)
             share = config.sibling_pairs
             return {**metrics, "sibling_loss": sibling["loss"],
                     "sibling_accuracy": sibling["pair_accuracy"],
