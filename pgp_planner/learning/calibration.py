@@ -19,6 +19,7 @@ import torch
 from pgp_planner.learning.labels import return_to_go
 from pgp_planner.learning.models import ValueNetwork
 from pgp_planner.learning.prefixes import PrefixTable, Samples
+from pgp_planner.learning.row_batches import prefix_scores
 
 
 def _scored_prefixes(model: ValueNetwork, table: PrefixTable, rows: np.ndarray,
@@ -29,9 +30,7 @@ def _scored_prefixes(model: ValueNetwork, table: PrefixTable, rows: np.ndarray,
     prefixes = prefixes.subset(rng.permutation(len(prefixes))[:samples])
     model.eval()
     with torch.no_grad():
-        scores = np.concatenate([
-            model(table.batch(prefixes.subset(np.arange(i, min(i + chunk, len(prefixes))))))
-            .double().numpy() for i in range(0, len(prefixes), chunk)])
+        scores = prefix_scores(model, table, prefixes, chunk).double().numpy()
     return scores, prefixes
 
 

@@ -78,6 +78,39 @@ def decisions_in(batch: RowBatch) -> np.ndarray:
     return np.flatnonzero(batch.prefixes.remaining > 0)
 
 
+def reads_rows(model: torch.nn.Module, table: PrefixTable) -> bool:
+    """Whether a model scores a table by whole rows: a causal encoder of vector tokens
+    (light-dark tables; fetching tables batch their images per prefix)."""
+    encoder = model.config.encoder  # type: ignore[union-attr]
+    return (encoder.causal and encoder.observation_encoder == "vector"
+            and type(table) is PrefixTable)
+
+
+def prefix_scores(model: ValueNetwork, table: PrefixTable, samples: Samples,
+                  chunk: int = 1024) -> torch.Tensor:
+    """(B,) raw scores of prefix samples, chunk rows (or prefixes) a pass. Where the model
+    reads rows, each distinct row is read once, up to its longest prefix asked for, and
+    its prefixes gathered from the pass: 2048 held-out pairs of 10 trees lie in about 850
+    rows, a fifth of the tokens of their padded prefixes. Otherwise: padded prefixes."""
+    if not reads_rows(model, table):
+        return torch.cat([model(table.batch(samples.subset(np.arange(i, min(i + chunk,
+                                                                           len(samples))))))
+                          for i in range(0, len(samples), chunk)])
+    rows, inverse = np.unique(samples.row, return_inverse=True)
+    need = np.zeros(len(rows), np.int64)
+    np.maximum.at(need, inverse, samples.length)
+    pieces, order = [], []
+    for start in range(0, len(rows), chunk):
+        end = min(start + chunk, len(rows))
+        longest = int(need[start:end].max())
+        mask = np.arange(longest)[None, :] < need[start:end, None]
+        every = model.every_prefix(from_arrays(table.tokens[rows[start:end], :longest], mask))
+        inside = np.flatnonzero((inverse >= start) & (inverse < end))
+        pieces.append(every[inverse[inside] - start, samples.length[inside] - 1])
+        order.append(inside)
+    return torch.cat(pieces)[np.argsort(np.concatenate(order))]
+
+
 @torch.no_grad()
 def candidate_scores(q_network: ValueNetwork, table: PrefixTable, samples: Samples,
                      candidates: np.ndarray) -> torch.Tensor:

@@ -36,6 +36,8 @@ from pgp_planner.learning.row_batches import (
     decisions_in,
     draw_rows,
     pairs_within,
+    prefix_scores,
+    reads_rows,
     row_batch,
     sibling_scores,
 )
@@ -172,8 +174,9 @@ def _seeded(seed: int) -> None:
 
 def pair_scores(model: ValueNetwork, table: PrefixTable,
                 pairs: Pairs) -> tuple[torch.Tensor, torch.Tensor]:
-    """Scores of both members of each pair."""
-    return model(table.batch(pairs.first)), model(table.batch(pairs.second))
+    """Scores of both members of each pair (row_batches.prefix_scores)."""
+    scores = prefix_scores(model, table, join_samples(pairs.first, pairs.second))
+    return scores[:len(pairs.label)], scores[len(pairs.label):]
 
 
 PairScorer = Callable[[ValueNetwork, PrefixTable, Pairs], tuple[torch.Tensor, torch.Tensor]]
@@ -213,7 +216,7 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
     train = value_samples(table, method, train_rows)
     val = value_samples(table, method, val_rows)
     eval_rng = np.random.default_rng([config.seed, 2])
-    by_rows = _scores_rows(model, table)
+    by_rows = reads_rows(model, table)
     endings = ("observation", "action") if method != "igp" else ("observation",)
     successful = train_rows[table.success[train_rows]]
     partner_rows = train_rows if method != "sf_pgp" else train_rows[~table.success[train_rows]]
@@ -284,7 +287,7 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
         def evaluate() -> dict[str, float]:
             model.eval()
             with torch.no_grad():
-                mse = value_mse(model(table.batch(val_set)), targets(val_set)).item()
+                mse = value_mse(prefix_scores(model, table, val_set), targets(val_set)).item()
             return {"mse": mse, "score": -mse}
     return _fit(model, step, evaluate, config, log_dir, progress)
 
@@ -317,14 +320,6 @@ def join_pairs(a: Pairs, b: Pairs) -> Pairs:
                  np.concatenate([a.label, b.label]))
 
 
-def _scores_rows(model: ValueNetwork | PolicyNetwork, table: PrefixTable) -> bool:
-    """Whether training steps go by whole rows (learning/row_batches.py): a causal encoder
-    of vector tokens (light-dark tables; fetching tables batch their images per prefix)."""
-    encoder = model.config.encoder
-    return (encoder.causal and encoder.observation_encoder == "vector"
-            and type(table) is PrefixTable)
-
-
 def preference_candidates(table: PrefixTable, samples: Samples, q_network: ValueNetwork,
                           rng: np.random.Generator,
                           temperature: float = hparams.TEMPERATURE,
@@ -335,7 +330,7 @@ def preference_candidates(table: PrefixTable, samples: Samples, q_network: Value
     true = table.next_actions(samples)[:, None, :]
     candidates = np.concatenate(
         [true, table.candidates(samples, count, rng, siblings)], axis=1).astype(np.float32)
-    if _scores_rows(q_network, table):
+    if reads_rows(q_network, table):
         q = candidate_scores(q_network, table, samples, candidates)
     else:
         with torch.no_grad():
@@ -393,7 +388,7 @@ def train_policy(table: PrefixTable, method: str, config: TrainConfig,
                                             siblings))
     beta = settings.beta if config.beta is None else config.beta
 
-    by_rows = _scores_rows(model, table)
+    by_rows = reads_rows(model, table)
     policy_rows = train_rows[table.success[train_rows]] if successful_only else train_rows
 
     def loss_of(samples: Samples, candidates: tuple[torch.Tensor, torch.Tensor] | None,

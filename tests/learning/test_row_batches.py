@@ -14,6 +14,7 @@ from pgp_planner.learning.row_batches import (
     candidate_scores,
     draw_rows,
     pairs_within,
+    prefix_scores,
     row_batch,
     sibling_scores,
 )
@@ -38,6 +39,22 @@ def test_a_row_batch_holds_every_prefix_and_scores_them_in_one_pass() -> None:
         in_rows = model.every_prefix(batch.batch)[batch.index, batch.position]
         alone = model(table.batch(batch.prefixes))
     np.testing.assert_allclose(in_rows.numpy(), alone.numpy(), atol=1e-5)
+
+
+def test_prefixes_scored_row_by_row_equal_their_padded_batch() -> None:
+    """prefix_scores reads each distinct row once (chunk rows a pass) and returns the
+    scores in the samples' order, repeats and both endings included."""
+    table = sided_table(30)
+    rows = np.array([4, 0, 4, 17, 29, 3, 3])
+    samples = table.samples(rows, "observation")
+    samples = samples.subset(np.random.default_rng(2).permutation(len(samples)))
+    torch.manual_seed(0)
+    model = ValueNetwork(tiny_value()).eval()
+    with torch.no_grad():
+        padded = model(table.batch(samples))
+        for chunk in (1, 3, 1024):
+            np.testing.assert_allclose(prefix_scores(model, table, samples, chunk).numpy(),
+                                       padded.numpy(), atol=1e-5)
 
 
 def test_pairs_within_a_batch_have_a_successful_member_and_the_right_label() -> None:
