@@ -76,7 +76,8 @@ def test_pairs_within_a_batch_have_a_successful_member_and_the_right_label() -> 
 
 def test_candidates_scored_on_cached_histories_equal_whole_sequences() -> None:
     table = sided_table(30)
-    samples = table.decisions(np.arange(30), successful_only=False).subset(np.arange(0, 40, 3))
+    samples = table.decisions(np.arange(30), successful_only=False).subset(
+        np.r_[0:40:3, 0, 3, 4])  # several histories of one row, and repeats
     candidates = np.random.default_rng(1).normal(size=(len(samples), 5, 2)).astype(np.float32)
     torch.manual_seed(0)
     q = ValueNetwork(tiny_value()).eval()
