@@ -84,9 +84,10 @@ class TrainConfig:
     sibling_batch: int | None = None
     """Sibling pairs drawn per step, their loss still weighted by sibling_pairs; None:
     round(sibling_pairs * batch_size), in place of as many random pairs. A sibling pair
-    is two whole prefixes, each its own pass, so light-dark's 1024 of a 2048-pair batch
-    cost 5.5 s a step against 0.1 s for the row batch (docs/learning.md); a few dozen
-    give the loss the same share at a fraction of the cost."""
+    is a pass over its own history (two prefixes apart, light-dark's 1024 of a 2048-pair
+    batch cost 5.5 s a step against 0.1 s for the row batch; one pass over h, a, a' since
+    round 12: docs/learning.md); a few dozen give the loss the same share at a fraction of
+    the cost."""
     rows_per_step: int = 64
     """Trajectories per value step when a causal vector encoder scores all their prefixes
     in one pass (learning/row_batches.py); batch_size is then the pairs (or regressed
