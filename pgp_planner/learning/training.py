@@ -183,12 +183,13 @@ def pair_scores(model: ValueNetwork, table: PrefixTable,
 PairScorer = Callable[[ValueNetwork, PrefixTable, Pairs], tuple[torch.Tensor, torch.Tensor]]
 
 
-def pair_metrics(model: ValueNetwork, table: PrefixTable, pairs: Pairs,
-                 scorer: PairScorer = pair_scores) -> dict[str, float]:
-    """Held-out Bradley-Terry loss and accuracy on the decisive (non-tie) pairs."""
+def pair_metrics(model: ValueNetwork, table: PrefixTable, pairs: Pairs) -> dict[str, float]:
+    """Held-out Bradley-Terry loss and accuracy on the decisive (non-tie) pairs (scored
+    by rows: 2048 held-out sibling pairs of 10 trees lie in few rows, 0.6 s against 2.0 s
+    for their shared pass, level at 300 trees; scripts/benchmark_training.py)."""
     model.eval()
     with torch.no_grad():
-        first, second = scorer(model, table, pairs)
+        first, second = pair_scores(model, table, pairs)
         label = torch.as_tensor(pairs.label, dtype=torch.float32)
         loss = bradley_terry(first, second, label).item()
     decisive = pairs.label != 0.5
@@ -230,6 +231,7 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
         n_random = config.batch_size - round(config.sibling_pairs * config.batch_size)
         n_siblings = config.sibling_batch or config.batch_size - n_random
         share = 1.0 - n_random / config.batch_size
+        # a step's sibling pairs lie in as many rows: one pass over h, a, a' each is cheaper
         sibling_scorer: PairScorer = sibling_scores if by_rows else pair_scores
 
         def step(rng: np.random.Generator) -> torch.Tensor:
@@ -262,7 +264,7 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
             metrics = pair_metrics(model, table, val_pairs)
             if val_siblings is None:
                 return metrics
-            sibling = pair_metrics(model, table, val_siblings, sibling_scorer)
+            sibling = pair_metrics(model, table, val_siblings)
             share = config.sibling_pairs
             return {**metrics, "sibling_loss": sibling["loss"],
                     "sibling_accuracy": sibling["pair_accuracy"],
