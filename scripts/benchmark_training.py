@@ -24,22 +24,23 @@ import numpy as np
 import torch
 
 from pgp_planner.learning import hparams
-from pgp_planner.learning.labels import PairSampler
+from pgp_planner.learning.labels import Pairs, PairSampler
 from pgp_planner.learning.losses import bradley_terry
 from pgp_planner.learning.models import HistoryEncoderConfig, ValueConfig, ValueNetwork
 from pgp_planner.learning.prefixes import PrefixTable, join_samples
 from pgp_planner.learning.row_batches import draw_rows, pairs_within, row_batch, sibling_scores
 from pgp_planner.learning.training import (
-    PairScorer,
     TrainConfig,
     pair_scores,
     sibling_samplers,
     value_samples,
 )
 
+PairScorer = Callable[[ValueNetwork, PrefixTable, Pairs], tuple[torch.Tensor, torch.Tensor]]
 
-def padded_pairs(model: ValueNetwork, table: PrefixTable, pairs) -> tuple[torch.Tensor,
-                                                                         torch.Tensor]:
+
+def padded_pairs(model: ValueNetwork, table: PrefixTable,
+                 pairs: Pairs) -> tuple[torch.Tensor, torch.Tensor]:
     """Both members as padded prefixes, each its own pass (the scoring before round 12)."""
     return model(table.batch(pairs.first)), model(table.batch(pairs.second))
 

@@ -90,8 +90,8 @@ def prefix_scores(model: ValueNetwork, table: PrefixTable, samples: Samples,
                   chunk: int = 1024) -> torch.Tensor:
     """(B,) raw scores of prefix samples, chunk rows (or prefixes) a pass. Where the model
     reads rows, each distinct row is read once, up to its longest prefix asked for, and
-    its prefixes gathered from the pass: 2048 held-out pairs of 10 trees lie in about 850
-    rows, a fifth of the tokens of their padded prefixes. Otherwise: padded prefixes."""
+    its prefixes gathered from the pass, so samples that share rows share their tokens.
+    Otherwise: padded prefixes."""
     if not reads_rows(model, table):
         return torch.cat([model(table.batch(samples.subset(np.arange(i, min(i + chunk,
                                                                            len(samples))))))
@@ -132,8 +132,7 @@ def sibling_scores(model: ValueNetwork, table: PrefixTable,
     """Q~(h, a) and Q~(h, a') of sibling pairs (one history h, two actions) in one pass
     of len(pairs) rows: h, a, a', where a' sits at a's position and attends to h and
     itself only. That equals scoring the two prefixes apart (causal encoders; the same
-    in eval mode up to float rounding) at about half the tokens: light-dark's sibling
-    pairs were three quarters of a sibling-pair value step."""
+    in eval mode up to float rounding) at about half the tokens."""
     first, second = pairs.first, pairs.second
     length = first.length
     if np.any(second.length != length) or np.any(length % 2) or np.any(length < 2):

@@ -180,13 +180,10 @@ def pair_scores(model: ValueNetwork, table: PrefixTable,
     return scores[:len(pairs.label)], scores[len(pairs.label):]
 
 
-PairScorer = Callable[[ValueNetwork, PrefixTable, Pairs], tuple[torch.Tensor, torch.Tensor]]
-
-
 def pair_metrics(model: ValueNetwork, table: PrefixTable, pairs: Pairs) -> dict[str, float]:
-    """Held-out Bradley-Terry loss and accuracy on the decisive (non-tie) pairs (scored
-    by rows: 2048 held-out sibling pairs of 10 trees lie in few rows, 0.6 s against 2.0 s
-    for their shared pass, level at 300 trees; scripts/benchmark_training.py)."""
+    """Held-out Bradley-Terry loss and accuracy on the decisive (non-tie) pairs, sibling
+    pairs too scored by rows: held-out pairs crowd into few rows (docs/learning.md,
+    round 12)."""
     model.eval()
     with torch.no_grad():
         first, second = pair_scores(model, table, pairs)
@@ -231,8 +228,6 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
         n_random = config.batch_size - round(config.sibling_pairs * config.batch_size)
         n_siblings = config.sibling_batch or config.batch_size - n_random
         share = 1.0 - n_random / config.batch_size
-        # a step's sibling pairs lie in as many rows: one pass over h, a, a' each is cheaper
-        sibling_scorer: PairScorer = sibling_scores if by_rows else pair_scores
 
         def step(rng: np.random.Generator) -> torch.Tensor:
             if by_rows:
@@ -245,7 +240,8 @@ def train_value(table: PrefixTable, method: str, config: TrainConfig,
                 if siblings is None:
                     return loss
                 pairs = siblings[0].sample(n_siblings, rng)
-                first, second = sibling_scorer(model, table, pairs)
+                # a step's sibling pairs lie in as many rows: one h, a, a' pass each
+                first, second = sibling_scores(model, table, pairs)
                 return (1 - share) * loss + share * bradley_terry(
                     first, second, torch.as_tensor(pairs.label, dtype=torch.float32))
             pairs = sampler.sample(n_random, rng)
