@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from pgp_planner.cli.common import add_search_arguments, search_options
+from pgp_planner.domains.light_dark_rollout import ROLLOUTS
 from pgp_planner.tree_data.collect import DEFINITIONS, LAYOUTS, collect_trees
 
 
@@ -30,11 +31,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--tree-simulations", type=int,
                         help="budget of the recorded search (layout spread; default "
                              "--simulations)")
+    parser.add_argument("--rollout", choices=ROLLOUTS, default="random",
+                        help="rollout policy of the recorded search (layout spread): "
+                             "random, or estimate (acts on a Kalman estimate of its "
+                             "history, so labels credit what the history knows)")
     add_search_arguments(parser)
     args = parser.parse_args(argv)
     manifest = collect_trees(args.out, args.trees, search_options(args), args.seed,
                              args.workers, progress=not args.quiet, layout=args.layout,
-                             tree_simulations=args.tree_simulations)
+                             tree_simulations=args.tree_simulations, rollout=args.rollout)
     print(json.dumps({"out": str(args.out), **manifest.counts}))
 
 

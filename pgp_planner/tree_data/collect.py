@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from pgp_planner.domains.light_dark import LightDarkConfig
 from pgp_planner.domains.light_dark_problem import run_light_dark_episode, sample_light_dark
+from pgp_planner.domains.light_dark_rollout import ROLLOUTS, EstimateRollout
 from pgp_planner.episode import step_seed
 from pgp_planner.pomcpow.domain import History, ParticleBelief
 from pgp_planner.pomcpow.options import POMCPOWOptions
@@ -54,15 +55,19 @@ def episode_trees(seed: int, options: POMCPOWOptions) -> list[TreeArrays]:
     return trees
 
 
-def spread_tree(seed: int, options: POMCPOWOptions,
-                tree_simulations: int) -> list[TreeArrays]:
-    """The one tree of episode seed in the "spread" layout."""
+def spread_tree(seed: int, options: POMCPOWOptions, tree_simulations: int,
+                rollout: str = "random") -> list[TreeArrays]:
+    """The one tree of episode seed in the "spread" layout; rollout is the recorded
+    search's rollout policy (light_dark_rollout.ROLLOUTS; the episode before it is
+    always unguided with random rollouts)."""
     episode = run_light_dark_episode(seed, options)
     step = int(np.random.default_rng([seed, 3]).integers(episode.steps))
     setup = sample_light_dark(np.random.default_rng([seed, 0]))
     history = History(list(map(tuple, episode.observations[:step + 1])),
                       list(map(tuple, episode.actions[:step])))
-    planner = POMCPOW(setup.domain, options)
+    evaluator = (EstimateRollout(setup.domain, options.discount) if rollout == "estimate"
+                 else None)
+    planner = POMCPOW(setup.domain, options, evaluator=evaluator)
     result = planner.search(ParticleBelief(episode.beliefs[step]), history,
                             seed=step_seed(seed, 10_000 + step),
                             max_depth=min(options.max_depth, setup.horizon - step),
@@ -72,24 +77,30 @@ def spread_tree(seed: int, options: POMCPOWOptions,
 
 def collect_trees(out_dir: Path, num_trees: int, options: POMCPOWOptions, seed: int = 0,
                   workers: int = 1, progress: bool = True, layout: str = "episodes",
-                  tree_simulations: int | None = None) -> Manifest:
+                  tree_simulations: int | None = None, rollout: str = "random") -> Manifest:
     """Write num_trees tree files and manifest.json into out_dir; return the manifest.
     tree_simulations is the recorded search's budget in the "spread" layout (default:
-    the options' own)."""
+    the options' own), rollout its rollout policy (ROLLOUTS; "estimate" needs spread)."""
     if num_trees <= 0:
         raise ValueError("num_trees must be positive")
     if layout not in LAYOUTS:
         raise ValueError(f"layout must be one of {LAYOUTS}")
+    if rollout not in ROLLOUTS:
+        raise ValueError(f"rollout must be one of {ROLLOUTS}")
+    if rollout != "random" and layout != "spread":
+        raise ValueError("a rollout other than random needs the spread layout")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     manifest = Manifest(domain={"name": "light_dark", "config": asdict(LightDarkConfig())},
                         options=asdict(options), seed=seed, definition=DEFINITIONS[layout],
                         code_version=code_version(), layout=layout,
-                        tree_simulations=tree_simulations or options.num_simulations)
+                        tree_simulations=tree_simulations or options.num_simulations,
+                        rollout=rollout)
     seeds = range(seed, seed + num_trees)  # every episode gives at least one tree
     run = (partial(episode_trees, options=options) if layout == "episodes" else
            partial(spread_tree, options=options,
-                   tree_simulations=tree_simulations or options.num_simulations))
+                   tree_simulations=tree_simulations or options.num_simulations,
+                   rollout=rollout))
     with tqdm(total=num_trees, unit="tree", disable=not progress) as bar:
         if workers <= 1:
             write_trees(map(run, seeds), out_dir, manifest, num_trees, bar)

@@ -41,6 +41,8 @@ class Manifest:
     """Which definition chose the trees (tree_data.collect.LAYOUTS)."""
     tree_simulations: int | None = None
     """Budget of the recorded searches, where it differs from options' (layout spread)."""
+    rollout: str = "random"
+    """The recorded searches' rollout policy (domains.light_dark_rollout.ROLLOUTS)."""
 
     @property
     def counts(self) -> dict[str, int]:
