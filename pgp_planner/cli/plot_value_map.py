@@ -2,6 +2,8 @@
 
     python -m pgp_planner.cli.plot_value_map --models runs/models --trees 50 --seed 0 \
         --out docs/figures/light_dark_value_map.png
+    python -m pgp_planner.cli.plot_value_map --panel "PGP, random rollouts=DIR_A" \
+        --panel "PGP, estimate rollouts=DIR_B" --out map.png
 """
 
 from __future__ import annotations
@@ -25,10 +27,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--o0", type=float, nargs=2, default=[1.0, 4.0],
                         help="the history's only observation (a typical start)")
+    parser.add_argument("--panel", action="append", default=[], metavar="TITLE=DIR",
+                        help="a panel of DIR's value titled TITLE (repeatable; replaces "
+                             "--models / --methods / --trees / --seed)")
     parser.add_argument("--out", type=Path, default=Path("docs/figures/light_dark_value_map.png"))
     args = parser.parse_args(argv)
-    values = {m: load_networks(args.models / f"{m}_{args.trees}_s{args.seed}")[0]
-              for m in args.methods}
+    if args.panel:
+        if not all("=" in panel for panel in args.panel):
+            parser.error("--panel takes TITLE=DIR")
+        values = {title: load_networks(Path(directory))[0]
+                  for title, directory in (p.rsplit("=", 1) for p in args.panel)}
+    else:
+        values = {m: load_networks(args.models / f"{m}_{args.trees}_s{args.seed}")[0]
+                  for m in args.methods}
     print(plot_value_maps(values, History([tuple(args.o0)], []), args.out))
 
 

@@ -91,6 +91,12 @@ def test_train_evaluate_and_plot_end_to_end(trees: Path, tmp_path: Path) -> None
     plot_value_map.main(["--models", str(models), "--methods", "pgp", "igp", "--trees", "12",
                          "--out", str(figure)])
     assert figure.stat().st_size > 1000
+    panels = tmp_path / "panels.png"
+    plot_value_map.main(["--panel", f"one={models / 'pgp_12_s0'}", "--panel",
+                         f"two={models / 'igp_12_s0'}", "--out", str(panels)])
+    assert panels.stat().st_size > figure.stat().st_size / 2
+    with pytest.raises(SystemExit):
+        plot_value_map.main(["--panel", str(models / "pgp_12_s0"), "--out", str(panels)])
 
 
 def test_summary_pools_training_seeds_with_wilson_intervals() -> None:
