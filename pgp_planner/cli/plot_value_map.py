@@ -26,7 +26,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--trees", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--o0", type=float, nargs=2, default=[1.0, 4.0],
-                        help="the history's only observation (a typical start)")
+                        help="the history's first observation (a typical start)")
+    parser.add_argument("--then", type=float, nargs=4, action="append", default=[],
+                        metavar=("AX", "AY", "OX", "OY"),
+                        help="an action and observation appended to the history "
+                             "(repeatable)")
     parser.add_argument("--panel", action="append", default=[], metavar="TITLE=DIR",
                         help="a panel of DIR's value titled TITLE (repeatable; replaces "
                              "--models / --methods / --trees / --seed)")
@@ -40,7 +44,9 @@ def main(argv: list[str] | None = None) -> None:
     else:
         values = {m: load_networks(args.models / f"{m}_{args.trees}_s{args.seed}")[0]
                   for m in args.methods}
-    print(plot_value_maps(values, History([tuple(args.o0)], []), args.out))
+    history = History([tuple(args.o0), *(tuple(step[2:]) for step in args.then)],
+                      [tuple(step[:2]) for step in args.then])
+    print(plot_value_maps(values, history, args.out))
 
 
 if __name__ == "__main__":

@@ -93,7 +93,8 @@ def test_train_evaluate_and_plot_end_to_end(trees: Path, tmp_path: Path) -> None
     assert figure.stat().st_size > 1000
     panels = tmp_path / "panels.png"
     plot_value_map.main(["--panel", f"one={models / 'pgp_12_s0'}", "--panel",
-                         f"two={models / 'igp_12_s0'}", "--out", str(panels)])
+                         f"two={models / 'igp_12_s0'}", "--then", "2", "0", "3", "4",
+                         "--out", str(panels)])
     assert panels.stat().st_size > figure.stat().st_size / 2
     with pytest.raises(SystemExit):
         plot_value_map.main(["--panel", str(models / "pgp_12_s0"), "--out", str(panels)])
