@@ -1,16 +1,14 @@
 """A light-dark rollout that acts on what its history knows, for tree data.
 
 The random rollout's success depends on the simulated state alone, so a trajectory's
-label cannot tell a history that has seen the light from one that has not: in 300
-spread trees recorded with it, trajectories that observe within 0.5 of the light succeed
-1.8% of the time against 14.3% for the rest (docs/learning.md, round 13), and values
-learned from such labels steer away from the light. This rollout's actions depend on
-the history only: a Kalman estimate of the position (deterministic motion, the
-domain's own observation variance w read at the estimate) is read from o0 on through
-the executed prefix, the tree path and the rollout's own observations, and each step
-heads for the goal from a position drawn from that estimate (a Thompson draw: precise
-after the light, a wide search near the goal without it). The state is used only to
-simulate the step, as a real robot's world would be.
+label cannot tell a history that has seen the light from one that has not, and values
+learned from such labels steer away from the light (docs/learning.md, round 13). This
+rollout's actions depend on the history only: a Kalman estimate of the position
+(deterministic motion, the domain's own observation variance w read at the estimate) is
+read from o0 on through the executed prefix, the tree path and the rollout's own
+observations, and each step heads for the goal from a position drawn from that estimate
+(a Thompson draw: precise after the light, a wide search near the goal without it). The
+state is used only to simulate the step, as a real robot's world would be.
 """
 
 from __future__ import annotations
