@@ -104,7 +104,7 @@ class EstimateRollout:
                 trace.actions.append(action)
                 trace.observations.append(observation)
             if terminal:
-                trace.success = True
+                trace.success = self.domain.is_success(state)
                 break
             estimate.update(action, observation)
         return total, trace

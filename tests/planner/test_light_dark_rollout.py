@@ -68,18 +68,19 @@ def test_the_rollout_acts_on_the_history_not_on_the_state():
 
 
 def test_a_history_that_has_seen_the_light_succeeds_sooner_and_more_often():
-    """What the estimate rollout is for: labels that credit an observation at the light."""
+    """What the estimate rollout is for: labels that credit an observation at the light.
+    One true state, two histories: one came from the light, one only observed it here."""
     room = LightDark(GOAL)
     evaluator = EstimateRollout(room, 1.0)
+    histories = {"lit": ([(4.0, 3.0), (2.0, 3.0), (0.5, 3.0)], [(-2.0, 0.0), (-1.5, 0.0)]),
+                 "dark": ([(0.5, 3.0)], [])}
     outcomes = {}
-    for name, observation in (("lit", (4.0, 3.0)), ("dark", (0.5, 3.0))):
+    for name, (observations, actions) in histories.items():
         rng = FastRng(3)
         successes, steps = 0, []
         for _ in range(300):
-            # the same true state, observed at the light or in the dark
-            tree, leaf = _leaf_tree([observation], [])
-            start = (4.0, 3.0) if name == "lit" else (0.5, 3.0)
-            result = evaluator.evaluate(tree, [leaf._replace(state=start)], rng)
+            tree, leaf = _leaf_tree(observations, actions)
+            result = evaluator.evaluate(tree, [leaf._replace(state=(0.5, 3.0))], rng)
             rollout = result.rollouts[0]
             successes += rollout.success
             if rollout.success:
